@@ -1,0 +1,73 @@
+/*
+ * alvap_gs.h - gain-scheduled PI pitch-rate autopilot, single precision.
+ *
+ * Control law (seed paper, Appendix A, G(s) = Kc(t) (Tc s + 1) / s acting on
+ * the rate error):
+ *
+ *   e_q     = q_c - q                               [rad/s]
+ *   I       = I + T e_q                             rectangular integral [rad]
+ *   delta   = Kc(t) (Tc e_q + I)                    eq. (A.1)
+ *   delta_c = clip(delta, -delta_limit, +delta_limit)
+ *
+ * Kc(t) [1/s] is an on-board schedule against flight time (designed off
+ * board so that M_delta(t) Kc(t) stays constant), linearly interpolated and
+ * held at its end values outside the table.
+ *
+ * Anti-windup and non-finite inputs: as alvap_smc.h.
+ *
+ * Cost of one step: one binary search (<= 7 iterations), about 10
+ * floating-point operations. No allocation, no recursion, no division.
+ */
+#ifndef ALVAP_GS_H
+#define ALVAP_GS_H
+
+#include "alvap_common.h"
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+/** Parameters of the GS autopilot; copied by alvap_gs_init(). */
+typedef struct {
+    float period_s;        /**< sample period T [s], > 0                     */
+    float tc;              /**< lead time constant Tc [s], >= 0              */
+    float delta_limit;     /**< command limit [rad], > 0                     */
+    uint32_t n_points;     /**< table points used, 2..ALVAP_TABLE_MAX        */
+    float t_s[ALVAP_TABLE_MAX]; /**< table time [s], strictly increasing     */
+    float kc[ALVAP_TABLE_MAX];  /**< Kc [1/s], never 0, one sign             */
+} alvap_gs_params_t;
+
+/** One GS instance: parameters and state. Treat as opaque. */
+typedef struct {
+    alvap_gs_params_t p;
+    float integ;           /**< I = int(e_q) [rad]                           */
+    float last_delta;      /**< last committed command [rad]                 */
+    uint32_t sat_count;
+    uint32_t reject_count;
+    uint32_t initialised;
+} alvap_gs_t;
+
+/**
+ * Validate params and load them, then reset. Errors as alvap_smc_init():
+ * ALVAP_ERR_NULL, ALVAP_ERR_PERIOD, ALVAP_ERR_PARAM (tc < 0, delta_limit
+ * <= 0, not finite), ALVAP_ERR_TABLE_SIZE, ALVAP_ERR_TABLE_VALUE,
+ * ALVAP_ERR_TABLE_ORDER, ALVAP_ERR_CONTROL_SIGN (a Kc entry 0 or the sign
+ * changes). Cost: O(n_points).
+ */
+int32_t alvap_gs_init(alvap_gs_t *ctl, const alvap_gs_params_t *params);
+
+/** Clear integrator, held command and counters; keep parameters. */
+void alvap_gs_reset(alvap_gs_t *ctl);
+
+/** One control cycle; as alvap_smc_step(). */
+int32_t alvap_gs_step(alvap_gs_t *ctl, const alvap_input_t *in,
+                      alvap_output_t *out);
+
+/** Query: the last committed command [rad] (0 after reset). */
+float alvap_gs_last_command(const alvap_gs_t *ctl);
+
+#ifdef __cplusplus
+}
+#endif
+
+#endif /* ALVAP_GS_H */

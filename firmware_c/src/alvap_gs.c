@@ -1,0 +1,116 @@
+/* alvap_gs.c - gain-scheduled PI pitch-rate autopilot (float). */
+#include "alvap/alvap_gs.h"
+
+#include <math.h>
+
+#include "alvap/alvap_table.h"
+#include "alvap_internal.h"
+
+static int32_t check_params(const alvap_gs_params_t *p)
+{
+    int32_t rc = ALVAP_OK;
+    if (!(isfinite(p->period_s) && (p->period_s > 0.0f))) {
+        rc = ALVAP_ERR_PERIOD;
+    } else if (!(isfinite(p->tc) && (p->tc >= 0.0f) &&
+                 isfinite(p->delta_limit) && (p->delta_limit > 0.0f))) {
+        rc = ALVAP_ERR_PARAM;
+    } else {
+        rc = alvap_table_check_time(p->t_s, p->n_points);
+        if (rc == ALVAP_OK) {
+            rc = alvap_table_check_values(p->kc, p->n_points, 1u);
+        }
+    }
+    return rc;
+}
+
+int32_t alvap_gs_init(alvap_gs_t *ctl, const alvap_gs_params_t *params)
+{
+    int32_t rc = ALVAP_OK;
+    if ((ctl == NULL) || (params == NULL)) {
+        rc = ALVAP_ERR_NULL;
+    } else {
+        rc = check_params(params);
+        if (rc == ALVAP_OK) {
+            ctl->p = *params;
+            ctl->initialised = ALVAP_INIT_MAGIC;
+            alvap_gs_reset(ctl);
+        }
+    }
+    return rc;
+}
+
+void alvap_gs_reset(alvap_gs_t *ctl)
+{
+    if (ctl != NULL) {
+        ctl->integ = 0.0f;
+        ctl->last_delta = 0.0f;
+        ctl->sat_count = 0u;
+        ctl->reject_count = 0u;
+    }
+}
+
+int32_t alvap_gs_step(alvap_gs_t *ctl, const alvap_input_t *in,
+                      alvap_output_t *out)
+{
+    int32_t rc = ALVAP_OK;
+    if ((ctl == NULL) || (in == NULL) || (out == NULL)) {
+        rc = ALVAP_ERR_NULL;
+    } else if (ctl->initialised != ALVAP_INIT_MAGIC) {
+        rc = ALVAP_ERR_NOT_INIT;
+    } else {
+        const alvap_gs_params_t *p = &ctl->p;
+        uint32_t status = 0u;
+        float e_q = 0.0f;
+        float delta = ctl->last_delta;
+
+        /* GS reads only t, q_c and q: the other inputs may be anything. */
+        if (!(isfinite(in->t_s) && isfinite(in->q_c) && isfinite(in->q))) {
+            status |= ALVAP_STATUS_INPUT_REJECTED;
+            ctl->reject_count++;
+        } else {
+            const alvap_table_pos_t pos =
+                alvap_table_locate(p->t_s, p->n_points, in->t_s);
+            const float kc = alvap_table_value(p->kc, pos);
+            float integ = 0.0f;
+            float raw = 0.0f;
+            if (pos.clamped != 0u) {
+                status |= ALVAP_STATUS_TIME_CLAMPED;
+            }
+            e_q = in->q_c - in->q;
+            integ = ctl->integ + (p->period_s * e_q);
+            /* eq. (A.1): delta = Kc (Tc e_q + int e_q) */
+            raw = kc * ((p->tc * e_q) + integ);
+            if ((fabsf(raw) > p->delta_limit) &&
+                (fabsf(integ) > fabsf(ctl->integ))) {
+                integ = ctl->integ;
+                status |= ALVAP_STATUS_INTEGRATOR_HELD;
+                raw = kc * ((p->tc * e_q) + integ);
+            }
+            if (!isfinite(raw)) {
+                status |= ALVAP_STATUS_INPUT_REJECTED;
+                ctl->reject_count++;
+            } else {
+                ctl->integ = integ;
+                delta = alvap_clipf(raw, p->delta_limit, &status);
+                if ((status & ALVAP_STATUS_SATURATED) != 0u) {
+                    ctl->sat_count++;
+                }
+                ctl->last_delta = delta;
+            }
+        }
+        out->delta_c = delta;
+        out->s = 0.0f;
+        out->e = e_q;
+        out->bl_fraction = 0.0f;
+        out->integrator = ctl->integ;
+        out->status = status;
+        out->sat_count = ctl->sat_count;
+        out->reject_count = ctl->reject_count;
+    }
+    return rc;
+}
+
+float alvap_gs_last_command(const alvap_gs_t *ctl)
+{
+    return (ctl != NULL) ? ctl->last_delta : 0.0f;
+}

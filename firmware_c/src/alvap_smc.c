@@ -1,0 +1,167 @@
+/* alvap_smc.c - integral sliding-mode pitch autopilot (float). */
+#include "alvap/alvap_smc.h"
+
+#include <math.h>
+
+#include "alvap/alvap_table.h"
+#include "alvap_internal.h"
+
+static int32_t check_params(const alvap_smc_params_t *p)
+{
+    int32_t rc = ALVAP_OK;
+    if (!(isfinite(p->period_s) && (p->period_s > 0.0f))) {
+        rc = ALVAP_ERR_PERIOD;
+    } else if (!(isfinite(p->k1) && (p->k1 >= 0.0f) && isfinite(p->k2) &&
+                 (p->k2 >= 0.0f) && isfinite(p->rho) && (p->rho > 0.0f) &&
+                 isfinite(p->eps) && (p->eps > 0.0f) &&
+                 isfinite(p->delta_limit) && (p->delta_limit > 0.0f))) {
+        rc = ALVAP_ERR_PARAM;
+    } else {
+        rc = alvap_table_check_time(p->t_s, p->n_points);
+        if (rc == ALVAP_OK) {
+            rc = alvap_table_check_values(p->m_vz, p->n_points, 0u);
+        }
+        if (rc == ALVAP_OK) {
+            rc = alvap_table_check_values(p->m_q, p->n_points, 0u);
+        }
+        if (rc == ALVAP_OK) {
+            rc = alvap_table_check_values(p->m_delta, p->n_points, 1u);
+        }
+    }
+    return rc;
+}
+
+int32_t alvap_smc_init(alvap_smc_t *ctl, const alvap_smc_params_t *params)
+{
+    int32_t rc = ALVAP_OK;
+    if ((ctl == NULL) || (params == NULL)) {
+        rc = ALVAP_ERR_NULL;
+    } else {
+        rc = check_params(params);
+        if (rc == ALVAP_OK) {
+            ctl->p = *params;
+            ctl->initialised = ALVAP_INIT_MAGIC;
+            alvap_smc_reset(ctl);
+        }
+    }
+    return rc;
+}
+
+void alvap_smc_reset(alvap_smc_t *ctl)
+{
+    if (ctl != NULL) {
+        ctl->integ = 0.0f;
+        ctl->last_delta = 0.0f;
+        ctl->sat_count = 0u;
+        ctl->reject_count = 0u;
+    }
+}
+
+static uint32_t inputs_finite(const alvap_input_t *in)
+{
+    return (isfinite(in->t_s) && isfinite(in->q_c) && isfinite(in->qdot_c) &&
+            isfinite(in->theta_c) && isfinite(in->q) && isfinite(in->theta) &&
+            isfinite(in->v_z))
+               ? 1u
+               : 0u;
+}
+
+/* sat(x) = clip(x, -1, 1); a NaN argument (cannot occur after the input
+ * check, kept for robustness) maps to 0. */
+static float sat_unit(float x)
+{
+    float y = 0.0f;
+    if (x > 1.0f) {
+        y = 1.0f;
+    } else if (x < -1.0f) {
+        y = -1.0f;
+    } else if (x == x) {
+        y = x;
+    } else {
+        y = 0.0f;
+    }
+    return y;
+}
+
+int32_t alvap_smc_step(alvap_smc_t *ctl, const alvap_input_t *in,
+                       alvap_output_t *out)
+{
+    int32_t rc = ALVAP_OK;
+    if ((ctl == NULL) || (in == NULL) || (out == NULL)) {
+        rc = ALVAP_ERR_NULL;
+    } else if (ctl->initialised != ALVAP_INIT_MAGIC) {
+        rc = ALVAP_ERR_NOT_INIT;
+    } else {
+        const alvap_smc_params_t *p = &ctl->p;
+        uint32_t status = 0u;
+        float s = 0.0f;
+        float e = 0.0f;
+        float blf = 0.0f;
+        float delta = ctl->last_delta;
+
+        if (inputs_finite(in) == 0u) {
+            status |= ALVAP_STATUS_INPUT_REJECTED;
+            ctl->reject_count++;
+        } else {
+            const alvap_table_pos_t pos =
+                alvap_table_locate(p->t_s, p->n_points, in->t_s);
+            const float m_vz = alvap_table_value(p->m_vz, pos);
+            const float m_q = alvap_table_value(p->m_q, pos);
+            const float m_delta = alvap_table_value(p->m_delta, pos);
+            float integ = ctl->integ + (p->period_s * (in->theta_c - in->theta));
+            float raw = 0.0f;
+            if (pos.clamped != 0u) {
+                status |= ALVAP_STATUS_TIME_CLAMPED;
+            }
+            e = in->theta_c - in->theta;
+            const float de = in->q_c - in->q;
+            /* Two passes at most: the second only when anti-windup undoes
+             * an integrator step that would grow |I| while saturated. */
+            for (uint32_t pass = 0u; pass < 2u; pass++) {
+                /* eq. (17): s = de + K1 e + K2 int e */
+                s = de + (p->k1 * e) + (p->k2 * integ);
+                blf = sat_unit(s / p->eps);
+                /* eq. (21), sign(s) -> sat(s/eps) */
+                raw = (in->qdot_c + (p->k1 * de) + (p->k2 * e) -
+                       (m_vz * in->v_z) - (m_q * in->q) + (p->rho * blf)) /
+                      m_delta;
+                if ((pass == 0u) && (fabsf(raw) > p->delta_limit) &&
+                    (fabsf(integ) > fabsf(ctl->integ))) {
+                    integ = ctl->integ;
+                    status |= ALVAP_STATUS_INTEGRATOR_HELD;
+                } else {
+                    break;
+                }
+            }
+            if (!isfinite(raw)) {
+                /* Unreachable with validated tables; never commit it. */
+                status |= ALVAP_STATUS_INPUT_REJECTED;
+                ctl->reject_count++;
+            } else {
+                ctl->integ = integ;
+                delta = alvap_clipf(raw, p->delta_limit, &status);
+                if ((status & ALVAP_STATUS_SATURATED) != 0u) {
+                    ctl->sat_count++;
+                }
+                if (fabsf(s) < p->eps) {
+                    status |= ALVAP_STATUS_IN_BOUNDARY_LAYER;
+                }
+                ctl->last_delta = delta;
+            }
+        }
+        out->delta_c = delta;
+        out->s = s;
+        out->e = e;
+        out->bl_fraction = blf;
+        out->integrator = ctl->integ;
+        out->status = status;
+        out->sat_count = ctl->sat_count;
+        out->reject_count = ctl->reject_count;
+    }
+    return rc;
+}
+
+float alvap_smc_last_command(const alvap_smc_t *ctl)
+{
+    return (ctl != NULL) ? ctl->last_delta : 0.0f;
+}

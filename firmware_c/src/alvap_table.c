@@ -1,0 +1,86 @@
+/* alvap_table.c - schedule-table checks and linear interpolation (float). */
+#include "alvap/alvap_table.h"
+
+#include <math.h>
+
+int32_t alvap_table_check_time(const float *t, uint32_t n)
+{
+    int32_t rc = ALVAP_OK;
+    if (t == NULL) {
+        rc = ALVAP_ERR_NULL;
+    } else if ((n < 2u) || (n > ALVAP_TABLE_MAX)) {
+        rc = ALVAP_ERR_TABLE_SIZE;
+    } else {
+        for (uint32_t k = 0u; (k < n) && (rc == ALVAP_OK); k++) {
+            if (!isfinite(t[k])) {
+                rc = ALVAP_ERR_TABLE_VALUE;
+            } else if ((k > 0u) && !(t[k] > t[k - 1u])) {
+                rc = ALVAP_ERR_TABLE_ORDER;
+            } else {
+                /* entry accepted */
+            }
+        }
+    }
+    return rc;
+}
+
+int32_t alvap_table_check_values(const float *v, uint32_t n,
+                                 uint32_t require_one_sign)
+{
+    int32_t rc = ALVAP_OK;
+    if (v == NULL) {
+        rc = ALVAP_ERR_NULL;
+    } else if ((n < 2u) || (n > ALVAP_TABLE_MAX)) {
+        rc = ALVAP_ERR_TABLE_SIZE;
+    } else {
+        for (uint32_t k = 0u; (k < n) && (rc == ALVAP_OK); k++) {
+            if (!isfinite(v[k])) {
+                rc = ALVAP_ERR_TABLE_VALUE;
+            } else if ((require_one_sign != 0u) &&
+                       ((v[k] == 0.0f) || ((v[k] > 0.0f) != (v[0] > 0.0f)))) {
+                /* Linear interpolation between same-sign points never
+                 * crosses zero, so checking the points is sufficient. */
+                rc = ALVAP_ERR_CONTROL_SIGN;
+            } else {
+                /* entry accepted */
+            }
+        }
+    }
+    return rc;
+}
+
+alvap_table_pos_t alvap_table_locate(const float *t, uint32_t n, float x)
+{
+    alvap_table_pos_t pos = {0u, 0.0f, 0u};
+    if (x <= t[0]) {
+        pos.clamped = (x < t[0]) ? 1u : 0u;
+    } else if (x >= t[n - 1u]) {
+        pos.i = n - 2u;
+        pos.frac = 1.0f;
+        pos.clamped = (x > t[n - 1u]) ? 1u : 0u;
+    } else {
+        /* Invariant: t[lo] <= x < t[hi]. Each pass halves hi - lo, so the
+         * loop ends within log2(ALVAP_TABLE_MAX) + 1 passes; the explicit
+         * bound makes that visible to static analysis. */
+        uint32_t lo = 0u;
+        uint32_t hi = n - 1u;
+        for (uint32_t guard = 0u; (guard < 8u) && ((hi - lo) > 1u); guard++) {
+            const uint32_t mid = lo + ((hi - lo) / 2u);
+            if (x >= t[mid]) {
+                lo = mid;
+            } else {
+                hi = mid;
+            }
+        }
+        pos.i = lo;
+        pos.frac = (x - t[lo]) / (t[lo + 1u] - t[lo]);
+    }
+    return pos;
+}
+
+float alvap_table_value(const float *v, alvap_table_pos_t pos)
+{
+    const float a = v[pos.i];
+    const float b = v[pos.i + 1u];
+    return a + (pos.frac * (b - a));
+}
