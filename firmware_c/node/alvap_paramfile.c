@@ -1,0 +1,175 @@
+/* alvap_paramfile.c - parameter file of the flight-computer node. */
+#include "alvap_paramfile.h"
+
+#include <errno.h>
+#include <stdio.h>
+#include <string.h>
+
+#include "alvap_can.h"
+
+typedef char float_is_32_bits[(sizeof(float) == 4u) ? 1 : -1];
+
+static uint32_t rd_u32(const uint8_t *p)
+{
+    return (uint32_t)p[0] | ((uint32_t)p[1] << 8u) | ((uint32_t)p[2] << 16u) |
+           ((uint32_t)p[3] << 24u);
+}
+
+static float rd_f32(const uint8_t *p)
+{
+    const uint32_t u = rd_u32(p);
+    float f = 0.0f;
+    memcpy(&f, &u, sizeof f);
+    return f;
+}
+
+/* Cursor over the payload; every read checks the remaining length. */
+typedef struct {
+    const uint8_t *p;
+    uint32_t left;
+    uint32_t short_read;
+} cursor_t;
+
+static float take_f32(cursor_t *c)
+{
+    float f = 0.0f;
+    if (c->left < 4u) {
+        c->short_read = 1u;
+    } else {
+        f = rd_f32(c->p);
+        c->p += 4;
+        c->left -= 4u;
+    }
+    return f;
+}
+
+static uint32_t take_u32(cursor_t *c)
+{
+    uint32_t u = 0u;
+    if (c->left < 4u) {
+        c->short_read = 1u;
+    } else {
+        u = rd_u32(c->p);
+        c->p += 4;
+        c->left -= 4u;
+    }
+    return u;
+}
+
+static void take_table(cursor_t *c, float *dst, uint32_t n)
+{
+    for (uint32_t i = 0u; i < n; i++) {
+        dst[i] = take_f32(c);
+    }
+}
+
+int32_t alvap_paramfile_parse(const uint8_t *buf, uint32_t len,
+                              alvap_paramfile_t *out, char *why, size_t why_len)
+{
+    int32_t rc = 0;
+    uint32_t plen = 0u;
+    why[0] = '\0';
+    if (len < 16u) {
+        rc = ALVAP_PF_ERR_SIZE;
+        (void)snprintf(why, why_len, "file too short (%u bytes)", (unsigned)len);
+    } else if (memcmp(buf, "ALVP", 4u) != 0) {
+        rc = ALVAP_PF_ERR_MAGIC;
+        (void)snprintf(why, why_len, "not an alvap parameter file (bad magic)");
+    } else if (((uint32_t)buf[4] | ((uint32_t)buf[5] << 8u)) != ALVAP_PARAMFILE_VERSION) {
+        rc = ALVAP_PF_ERR_VERSION;
+        (void)snprintf(why, why_len, "format version %u, this node reads %u",
+                       (unsigned)((uint32_t)buf[4] | ((uint32_t)buf[5] << 8u)),
+                       (unsigned)ALVAP_PARAMFILE_VERSION);
+    } else {
+        plen = rd_u32(&buf[8]);
+        if ((plen > (len - 16u)) || ((plen + 16u) != len)) {
+            rc = ALVAP_PF_ERR_SIZE;
+            (void)snprintf(why, why_len, "length field %u does not match file size %u",
+                           (unsigned)plen, (unsigned)len);
+        } else if (alvap_crc32(buf, 12u + plen) != rd_u32(&buf[12u + plen])) {
+            rc = ALVAP_PF_ERR_CRC;
+            (void)snprintf(why, why_len, "CRC-32 mismatch (file corrupt)");
+        } else if ((buf[6] > ALVAP_CTL_GS) || (buf[7] > ALVAP_ARITH_FIXED)) {
+            rc = ALVAP_PF_ERR_FORMAT;
+            (void)snprintf(why, why_len, "unknown controller %u or arithmetic %u",
+                           (unsigned)buf[6], (unsigned)buf[7]);
+        } else {
+            rc = 0;
+        }
+    }
+    if (rc == 0) {
+        cursor_t c = {&buf[12], plen, 0u};
+        uint32_t n = 0u;
+        memset(out, 0, sizeof *out);
+        out->controller = buf[6];
+        out->arith = buf[7];
+        if (out->controller == ALVAP_CTL_SMC) {
+            alvap_smc_params_t *p = &out->smc;
+            p->period_s = take_f32(&c);
+            p->k1 = take_f32(&c);
+            p->k2 = take_f32(&c);
+            p->rho = take_f32(&c);
+            p->eps = take_f32(&c);
+            p->delta_limit = take_f32(&c);
+            n = take_u32(&c);
+            if ((n >= 2u) && (n <= ALVAP_TABLE_MAX)) {
+                p->n_points = n;
+                take_table(&c, p->t_s, n);
+                take_table(&c, p->m_vz, n);
+                take_table(&c, p->m_q, n);
+                take_table(&c, p->m_delta, n);
+            }
+        } else {
+            alvap_gs_params_t *p = &out->gs;
+            p->period_s = take_f32(&c);
+            p->tc = take_f32(&c);
+            p->delta_limit = take_f32(&c);
+            n = take_u32(&c);
+            if ((n >= 2u) && (n <= ALVAP_TABLE_MAX)) {
+                p->n_points = n;
+                take_table(&c, p->t_s, n);
+                take_table(&c, p->kc, n);
+            }
+        }
+        if ((n < 2u) || (n > ALVAP_TABLE_MAX)) {
+            rc = ALVAP_PF_ERR_FORMAT;
+            (void)snprintf(why, why_len, "table size %u outside 2..%u", (unsigned)n,
+                           (unsigned)ALVAP_TABLE_MAX);
+        } else if ((c.short_read != 0u) || (c.left != 0u)) {
+            rc = ALVAP_PF_ERR_FORMAT;
+            (void)snprintf(why, why_len, "payload length %u does not fit the %s layout",
+                           (unsigned)plen, (out->controller == ALVAP_CTL_SMC) ? "SMC" : "GS");
+        } else {
+            rc = 0;
+        }
+    }
+    return rc;
+}
+
+int32_t alvap_paramfile_load(const char *path, alvap_paramfile_t *out,
+                             char *why, size_t why_len)
+{
+    static const uint32_t cap = ALVAP_PARAMFILE_MAX_BYTES + 1u;
+    uint8_t buf[ALVAP_PARAMFILE_MAX_BYTES + 1u];
+    int32_t rc = 0;
+    FILE *fh = fopen(path, "rb");
+    if (fh == NULL) {
+        rc = ALVAP_PF_ERR_OPEN;
+        (void)snprintf(why, why_len, "cannot open %s: %s", path, strerror(errno));
+    } else {
+        const size_t got = fread(buf, 1u, cap, fh);
+        const int failed = ferror(fh);
+        (void)fclose(fh);
+        if (failed != 0) {
+            rc = ALVAP_PF_ERR_OPEN;
+            (void)snprintf(why, why_len, "cannot read %s", path);
+        } else if (got > ALVAP_PARAMFILE_MAX_BYTES) {
+            rc = ALVAP_PF_ERR_SIZE;
+            (void)snprintf(why, why_len, "%s: larger than %u bytes", path,
+                           (unsigned)ALVAP_PARAMFILE_MAX_BYTES);
+        } else {
+            rc = alvap_paramfile_parse(buf, (uint32_t)got, out, why, why_len);
+        }
+    }
+    return rc;
+}

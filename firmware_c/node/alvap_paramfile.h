@@ -1,0 +1,70 @@
+/*
+ * alvap_paramfile.h - the flight-computer node's parameter file.
+ *
+ * Written by harness/canbus/paramfile.py. Layout (all little endian):
+ *
+ *   offset  size  field
+ *   0       4     magic "ALVP"
+ *   4       2     format version (ALVAP_PARAMFILE_VERSION)
+ *   6       1     controller: 0 SMC, 1 GS
+ *   7       1     arithmetic: 0 float, 1 fixed
+ *   8       4     payload length L [bytes]
+ *   12      L     payload
+ *   12+L    4     CRC-32 (zlib) of bytes 0 .. 12+L-1
+ *
+ * Payload, float32 (IEEE 754) and uint32 values:
+ *   SMC: period_s k1 k2 rho eps delta_limit, n, t_s[n] m_vz[n] m_q[n] m_delta[n]
+ *   GS:  period_s tc delta_limit, n, t_s[n] kc[n]
+ * (the fields of alvap_smc_params_t / alvap_gs_params_t, same units).
+ *
+ * The fixed-point controllers take the same float parameters (their init
+ * converts them). The file is refused (negative code and a one-line reason)
+ * if missing, unreadable, too large, truncated, with a bad magic, version,
+ * controller/arith code, length or CRC; the controller's own _init then
+ * validates the values.
+ */
+#ifndef ALVAP_PARAMFILE_H
+#define ALVAP_PARAMFILE_H
+
+#include <stddef.h>
+#include <stdint.h>
+
+#include "alvap/alvap_gs.h"
+#include "alvap/alvap_smc.h"
+
+#define ALVAP_PARAMFILE_VERSION 1u
+#define ALVAP_PARAMFILE_MAX_BYTES 4096u
+
+#define ALVAP_CTL_SMC 0u
+#define ALVAP_CTL_GS 1u
+#define ALVAP_ARITH_FLOAT 0u
+#define ALVAP_ARITH_FIXED 1u
+
+#define ALVAP_PF_ERR_OPEN (-1)
+#define ALVAP_PF_ERR_SIZE (-2)
+#define ALVAP_PF_ERR_MAGIC (-3)
+#define ALVAP_PF_ERR_VERSION (-4)
+#define ALVAP_PF_ERR_CRC (-5)
+#define ALVAP_PF_ERR_FORMAT (-6)
+
+/** Contents of a valid parameter file. */
+typedef struct {
+    uint32_t controller;          /**< ALVAP_CTL_*                          */
+    uint32_t arith;               /**< ALVAP_ARITH_*                        */
+    alvap_smc_params_t smc;       /**< valid when controller == SMC         */
+    alvap_gs_params_t gs;         /**< valid when controller == GS          */
+} alvap_paramfile_t;
+
+/**
+ * Read and check the file at path into *out. Returns 0, or a negative
+ * ALVAP_PF_ERR_* with a one-line reason (NUL-terminated, at most why_len
+ * bytes) in why. Cost: one read of at most ALVAP_PARAMFILE_MAX_BYTES.
+ */
+int32_t alvap_paramfile_load(const char *path, alvap_paramfile_t *out,
+                             char *why, size_t why_len);
+
+/** Parse an in-memory image (as alvap_paramfile_load, without the I/O). */
+int32_t alvap_paramfile_parse(const uint8_t *buf, uint32_t len,
+                              alvap_paramfile_t *out, char *why, size_t why_len);
+
+#endif /* ALVAP_PARAMFILE_H */

@@ -1,0 +1,267 @@
+"""Encode and decode the alvap CAN frames from the DBC, with E2E protection.
+
+Single source of truth: ``alvap.dbc`` next to this module. Every scaled value
+goes through cantools' own conversion (``scaled_to_raw`` / ``raw_to_scaled``)
+so the numbers here are, by construction, the numbers cantools produces.
+
+E2E (AUTOSAR profile-01 style): byte 0 of every frame is a CRC-8 SAE J1850
+(polynomial 0x1D, init 0xFF, final xor 0xFF) over the two bytes of the frame
+ID (low byte first, the "data ID") followed by data bytes 1..7; the low
+nibble of byte 1 is a 4-bit rolling counter, +1 per frame of that ID.
+
+Value conventions shared with the C node (``firmware_c/node/alvap_can.c``):
+
+* scaled -> raw: ``round((v - offset) / scale)`` (half to even, as Python's
+  ``round`` and C's ``rint``), saturated to the raw range of the declared
+  ``[min|max]``;
+* a non-finite value is sent as the most negative raw value of a signed
+  signal (the "not available" sentinel) and decoded back as NaN;
+* a raw value outside the declared range (other than the sentinel) makes the
+  receiver reject the whole frame.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from functools import lru_cache
+from pathlib import Path
+from typing import Mapping
+
+import cantools
+from cantools.database.can import Database, Message, Signal
+
+DBC_PATH = Path(__file__).with_name("alvap.dbc")
+
+# Frame names (the DBC is authoritative for IDs and layouts).
+CMD = "ALVAP_CMD"
+SENS_RATE = "ALVAP_SENS_RATE"
+SENS_ATT = "ALVAP_SENS_ATT"
+GUID_A = "ALVAP_GUID_A"
+GUID_B = "ALVAP_GUID_B"
+STATUS_A = "ALVAP_FC_STATUS_A"
+STATUS_B = "ALVAP_FC_STATUS_B"
+STATUS_C = "ALVAP_FC_STATUS_C"
+
+#: Frames the plant sends each control cycle, in sending order.
+INPUT_FRAMES = (SENS_RATE, SENS_ATT, GUID_A, GUID_B)
+STATUS_FRAMES = (STATUS_A, STATUS_B, STATUS_C)
+
+#: ControllerInput field -> (frame, signal).
+INPUT_SIGNALS: dict[str, tuple[str, str]] = {
+    "q": (SENS_RATE, "Q"),
+    "v_z": (SENS_RATE, "VZ"),
+    "theta": (SENS_ATT, "Theta"),
+    "q_c": (GUID_A, "QC"),
+    "qdot_c": (GUID_A, "QdotC"),
+    "theta_c": (GUID_B, "ThetaC"),
+    "t_s": (GUID_B, "TimeS"),
+}
+
+CMD_STATE_NAMES = {0: "NORMAL", 1: "HOLD", 2: "SAFE", 3: "WAIT"}
+
+E2E_SIGNALS = ("Crc", "Counter")
+
+
+class CanCodecError(ValueError):
+    """A frame or value that the message set cannot carry."""
+
+
+@lru_cache(maxsize=None)
+def database(path: str | None = None) -> Database:
+    """The parsed DBC (cached). ``path`` overrides the packaged file."""
+    p = Path(path) if path is not None else DBC_PATH
+    try:
+        db = cantools.database.load_file(str(p), strict=True)
+    except FileNotFoundError:
+        raise CanCodecError(f"DBC file not found: {p}") from None
+    except Exception as exc:  # cantools raises several parser types
+        raise CanCodecError(f"cannot parse DBC {p}: {exc}") from None
+    if not isinstance(db, Database):
+        raise CanCodecError(f"{p} is not a CAN database")
+    return db
+
+
+def crc8_j1850(data: bytes, crc: int = 0xFF) -> int:
+    """CRC-8 SAE J1850: poly 0x1D, init ``crc`` (0xFF), final xor 0xFF.
+
+    Check value: ``crc8_j1850(b"123456789") == 0x4B``.
+    """
+    for byte in data:
+        crc ^= byte
+        for _ in range(8):
+            crc = ((crc << 1) ^ 0x1D) & 0xFF if crc & 0x80 else (crc << 1) & 0xFF
+    return crc ^ 0xFF
+
+
+def e2e_crc(frame_id: int, data: bytes) -> int:
+    """The E2E CRC of a frame: over the ID (low, high byte) and data[1:8]."""
+    if len(data) != 8:
+        raise CanCodecError(f"E2E frames have 8 data bytes, got {len(data)}")
+    return crc8_j1850(bytes((frame_id & 0xFF, (frame_id >> 8) & 0xFF)) + bytes(data[1:8]))
+
+
+@dataclass(frozen=True)
+class SignalRange:
+    """Raw limits of a signal derived from the DBC's declared range."""
+
+    raw_min: int
+    raw_max: int
+    sentinel: int | None  # raw "not available" code (signed signals only)
+
+
+def signal_range(sig: Signal) -> SignalRange:
+    """Raw limits of ``sig``: its declared ``[min|max]`` through cantools."""
+    conv = sig.conversion
+    lo = sig.minimum if sig.minimum is not None else None
+    hi = sig.maximum if sig.maximum is not None else None
+    full_lo = -(1 << (sig.length - 1)) if sig.is_signed else 0
+    full_hi = (1 << (sig.length - 1)) - 1 if sig.is_signed else (1 << sig.length) - 1
+    raw_lo = int(conv.numeric_scaled_to_raw(lo)) if lo is not None else full_lo
+    raw_hi = int(conv.numeric_scaled_to_raw(hi)) if hi is not None else full_hi
+    raw_lo = max(raw_lo, full_lo + 1 if sig.is_signed else full_lo)
+    raw_hi = min(raw_hi, full_hi)
+    return SignalRange(raw_lo, raw_hi, full_lo if sig.is_signed else None)
+
+
+class Codec:
+    """Frame encoder/decoder for the alvap message set (stateless)."""
+
+    def __init__(self, db: Database | None = None) -> None:
+        self.db = db if db is not None else database()
+        self._by_name: dict[str, Message] = {m.name: m for m in self.db.messages}
+        self._by_id: dict[int, Message] = {m.frame_id: m for m in self.db.messages}
+        self._ranges: dict[tuple[str, str], SignalRange] = {}
+        for m in self.db.messages:
+            for s in m.signals:
+                self._ranges[(m.name, s.name)] = signal_range(s)
+
+    # ---- lookup --------------------------------------------------------
+    def message(self, name_or_id: str | int) -> Message:
+        """The cantools message by name or frame ID."""
+        table: Mapping[object, Message] = (
+            self._by_name if isinstance(name_or_id, str) else self._by_id
+        )
+        try:
+            return table[name_or_id]
+        except KeyError:
+            raise CanCodecError(f"unknown frame {name_or_id!r}") from None
+
+    def frame_id(self, name: str) -> int:
+        return int(self.message(name).frame_id)
+
+    def range_of(self, msg: str, sig: str) -> SignalRange:
+        return self._ranges[(msg, sig)]
+
+    # ---- values ----------------------------------------------------------
+    def raw_of(self, msg: str, sig: str, value: float) -> int:
+        """Raw code of a scaled value: cantools' rounding, saturated to the
+        declared range; a non-finite value gives the sentinel."""
+        rng = self._ranges[(msg, sig)]
+        if not math.isfinite(value):
+            if rng.sentinel is None:
+                raise CanCodecError(f"{msg}.{sig} cannot carry a non-finite value")
+            return rng.sentinel
+        signal = self.message(msg).get_signal_by_name(sig)
+        raw = int(signal.conversion.numeric_scaled_to_raw(value))
+        return min(max(raw, rng.raw_min), rng.raw_max)
+
+    def value_of(self, msg: str, sig: str, raw: int) -> float:
+        """Scaled value of a raw code (cantools' conversion); sentinel -> NaN."""
+        rng = self._ranges[(msg, sig)]
+        if rng.sentinel is not None and raw == rng.sentinel:
+            return math.nan
+        signal = self.message(msg).get_signal_by_name(sig)
+        return float(signal.conversion.raw_to_scaled(raw, decode_choices=False))
+
+    def quantize(self, msg: str, sig: str, value: float) -> float:
+        """What the receiver sees for ``value`` sent in ``msg.sig``."""
+        return self.value_of(msg, sig, self.raw_of(msg, sig, value))
+
+    # ---- frames ------------------------------------------------------------
+    def encode_raw(
+        self, name: str, raws: Mapping[str, int], counter: int, crc: int | None = None
+    ) -> bytes:
+        """Pack raw codes; fills Counter and (unless ``crc`` given) the E2E CRC.
+
+        Signals not in ``raws`` are 0. Raw codes are not range-checked beyond
+        their bit width (fault injection uses this on purpose)."""
+        m = self.message(name)
+        values = {s.name: 0 for s in m.signals}
+        for k, v in raws.items():
+            if k not in values:
+                raise CanCodecError(f"{name} has no signal {k!r}")
+            values[k] = int(v)
+        values["Counter"] = counter & 0x0F
+        values["Crc"] = 0
+        data = bytearray(m.encode(values, scaling=False, strict=False, padding=False))
+        data[0] = e2e_crc(m.frame_id, bytes(data)) if crc is None else crc & 0xFF
+        return bytes(data)
+
+    def encode(self, name: str, values: Mapping[str, float], counter: int) -> bytes:
+        """Pack scaled values (see :meth:`raw_of`) with counter and CRC."""
+        raws = {k: self.raw_of(name, k, float(v)) for k, v in values.items()}
+        return self.encode_raw(name, raws, counter)
+
+    def decode_raw(self, frame_id: int, data: bytes) -> dict[str, int]:
+        """Raw codes of every signal (no checks)."""
+        m = self.message(frame_id)
+        if len(data) != m.length:
+            raise CanCodecError(f"{m.name}: DLC {len(data)}, expected {m.length}")
+        out = m.decode(bytes(data), decode_choices=False, scaling=False)
+        return {k: int(v) for k, v in out.items()}
+
+    def decode(self, frame_id: int, data: bytes) -> dict[str, float]:
+        """Scaled values of every signal (sentinel -> NaN; no checks)."""
+        m = self.message(frame_id)
+        raws = self.decode_raw(frame_id, data)
+        return {k: self.value_of(m.name, k, r) for k, r in raws.items()}
+
+    def check(self, frame_id: int, data: bytes) -> str | None:
+        """Receiver check of one frame: None if valid, else the reason
+        ("dlc", "crc", "range"). The counter is checked by :class:`CounterCheck`."""
+        m = self._by_id.get(frame_id)
+        if m is None:
+            return "id"
+        if len(data) != m.length:
+            return "dlc"
+        if data[0] != e2e_crc(frame_id, bytes(data)):
+            return "crc"
+        raws = self.decode_raw(frame_id, data)
+        for k, r in raws.items():
+            rng = self._ranges[(m.name, k)]
+            if rng.sentinel is not None and r == rng.sentinel:
+                continue
+            if r < rng.raw_min or r > rng.raw_max:
+                return "range"
+        return None
+
+
+class CounterCheck:
+    """Receiver side of the rolling counter, one instance per frame ID.
+
+    Accepts a counter that advanced by 1..7 (mod 16) on the last accepted one;
+    0 is a repeat, 8..15 a stale (old) frame, both rejected. After a resync
+    (first frame, or ``resync()`` on a data timeout) any counter is accepted.
+    Same rule as the C node.
+    """
+
+    MAX_DELTA = 7
+
+    def __init__(self) -> None:
+        self.last: int | None = None
+
+    def resync(self) -> None:
+        self.last = None
+
+    def accept(self, counter: int) -> str | None:
+        """None if accepted (and remembered), else "repeat" or "stale"."""
+        counter &= 0x0F
+        if self.last is not None:
+            delta = (counter - self.last) & 0x0F
+            if delta == 0:
+                return "repeat"
+            if delta > self.MAX_DELTA:
+                return "stale"
+        self.last = counter
+        return None

@@ -1,0 +1,178 @@
+"""Write (and read back) the flight-computer node's parameter file.
+
+Layout, little endian (the C reader is ``firmware_c/node/alvap_paramfile.c``,
+whose header documents the same table):
+
+    0   4  magic b"ALVP"
+    4   2  format version (VERSION)
+    6   1  controller: 0 SMC, 1 GS
+    7   1  arithmetic: 0 float, 1 fixed
+    8   4  payload length L
+    12  L  payload: float32 / uint32 fields of the C parameter struct
+    12+L 4 CRC-32 (zlib.crc32) of bytes 0 .. 12+L-1
+
+Payload: SMC ``period_s k1 k2 rho eps delta_limit n t_s[n] m_vz[n] m_q[n]
+m_delta[n]``; GS ``period_s tc delta_limit n t_s[n] kc[n]``. Values are
+packed as float32 exactly as ctypes stores them in the C structs, so the node
+and the ctypes path run on bit-identical parameters.
+"""
+
+from __future__ import annotations
+
+import os
+import struct
+import tempfile
+import zlib
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Sequence
+
+MAGIC = b"ALVP"
+VERSION = 1
+TABLE_MAX = 64
+MAX_BYTES = 4096
+CONTROLLERS = {"smc": 0, "gs": 1}
+ARITHS = {"float": 0, "fixed": 1}
+
+SMC_SCALARS = ("period_s", "k1", "k2", "rho", "eps", "delta_limit")
+SMC_TABLES = ("t_s", "m_vz", "m_q", "m_delta")
+GS_SCALARS = ("period_s", "tc", "delta_limit")
+GS_TABLES = ("t_s", "kc")
+
+
+class ParamFileError(ValueError):
+    """A parameter file or parameter set that cannot be written or read."""
+
+
+@dataclass(frozen=True)
+class NodeParams:
+    """What the node loads: controller, arithmetic and the C struct fields."""
+
+    controller: str
+    arith: str
+    scalars: dict[str, float]
+    tables: dict[str, tuple[float, ...]]
+
+
+def _layout(controller: str) -> tuple[tuple[str, ...], tuple[str, ...]]:
+    if controller == "smc":
+        return SMC_SCALARS, SMC_TABLES
+    if controller == "gs":
+        return GS_SCALARS, GS_TABLES
+    raise ParamFileError(f"unknown controller {controller!r} (smc or gs)")
+
+
+def from_struct(controller: str, arith: str, params: Any) -> NodeParams:
+    """Take the fields of a C parameter struct (ctypes ``SmcParams`` /
+    ``GsParams`` from :mod:`harness.clib`, or any object with those
+    attributes)."""
+    scalars_n, tables_n = _layout(controller)
+    try:
+        n = int(params.n_points)
+        scalars = {k: float(getattr(params, k)) for k in scalars_n}
+        tables = {k: tuple(float(v) for v in list(getattr(params, k))[:n]) for k in tables_n}
+    except AttributeError as exc:
+        raise ParamFileError(f"{controller} parameters lack a field: {exc}") from None
+    return NodeParams(controller, arith, scalars, tables)
+
+
+def encode(p: NodeParams) -> bytes:
+    """The file image of ``p``."""
+    scalars_n, tables_n = _layout(p.controller)
+    if p.arith not in ARITHS:
+        raise ParamFileError(f"unknown arithmetic {p.arith!r} (float or fixed)")
+    missing = [k for k in scalars_n if k not in p.scalars] + [
+        k for k in tables_n if k not in p.tables
+    ]
+    if missing:
+        raise ParamFileError(f"{p.controller} parameters miss {', '.join(missing)}")
+    lengths = {len(p.tables[k]) for k in tables_n}
+    if len(lengths) != 1:
+        raise ParamFileError("parameter tables have different lengths")
+    n = lengths.pop()
+    if not 2 <= n <= TABLE_MAX:
+        raise ParamFileError(f"table size {n} outside 2..{TABLE_MAX}")
+    try:
+        payload = struct.pack(f"<{len(scalars_n)}f", *(p.scalars[k] for k in scalars_n))
+        payload += struct.pack("<I", n)
+        for k in tables_n:
+            payload += struct.pack(f"<{n}f", *p.tables[k])
+    except (struct.error, OverflowError) as exc:
+        raise ParamFileError(f"parameter not representable as float32: {exc}") from None
+    head = MAGIC + struct.pack(
+        "<HBBI", VERSION, CONTROLLERS[p.controller], ARITHS[p.arith], len(payload)
+    )
+    body = head + payload
+    return body + struct.pack("<I", zlib.crc32(body) & 0xFFFFFFFF)
+
+
+def decode(image: bytes, src: str = "<bytes>") -> NodeParams:
+    """Parse a file image with the node's checks (for tests and tools)."""
+    if len(image) < 16:
+        raise ParamFileError(f"{src}: file too short ({len(image)} bytes)")
+    if image[:4] != MAGIC:
+        raise ParamFileError(f"{src}: not an alvap parameter file (bad magic)")
+    version, ctl, arith, plen = struct.unpack_from("<HBBI", image, 4)
+    if version != VERSION:
+        raise ParamFileError(f"{src}: format version {version}, expected {VERSION}")
+    if plen + 16 != len(image):
+        raise ParamFileError(f"{src}: length field {plen} does not match file size {len(image)}")
+    (crc,) = struct.unpack_from("<I", image, 12 + plen)
+    if zlib.crc32(image[: 12 + plen]) & 0xFFFFFFFF != crc:
+        raise ParamFileError(f"{src}: CRC-32 mismatch (file corrupt)")
+    names = {v: k for k, v in CONTROLLERS.items()}
+    ariths = {v: k for k, v in ARITHS.items()}
+    if ctl not in names or arith not in ariths:
+        raise ParamFileError(f"{src}: unknown controller {ctl} or arithmetic {arith}")
+    controller = names[ctl]
+    scalars_n, tables_n = _layout(controller)
+    off = 12
+    try:
+        sc = struct.unpack_from(f"<{len(scalars_n)}f", image, off)
+        off += 4 * len(scalars_n)
+        (n,) = struct.unpack_from("<I", image, off)
+        off += 4
+        if not 2 <= n <= TABLE_MAX:
+            raise ParamFileError(f"{src}: table size {n} outside 2..{TABLE_MAX}")
+        tables: dict[str, tuple[float, ...]] = {}
+        for k in tables_n:
+            tables[k] = struct.unpack_from(f"<{n}f", image, off)
+            off += 4 * n
+    except struct.error:
+        raise ParamFileError(f"{src}: payload does not fit the {controller} layout") from None
+    if off != 12 + plen:
+        raise ParamFileError(f"{src}: payload does not fit the {controller} layout")
+    return NodeParams(controller, ariths[arith], dict(zip(scalars_n, sc)), tables)
+
+
+def write(path: str | Path, p: NodeParams) -> Path:
+    """Write atomically (temp file + rename): the node never reads half a file."""
+    image = encode(p)
+    dst = Path(path)
+    fd, tmp = tempfile.mkstemp(prefix=f".{dst.name}.", dir=dst.parent)
+    try:
+        with os.fdopen(fd, "wb") as fh:
+            fh.write(image)
+        os.replace(tmp, dst)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+    return dst
+
+
+def read(path: str | Path) -> NodeParams:
+    p = Path(path)
+    try:
+        image = p.read_bytes()
+    except OSError as exc:
+        raise ParamFileError(f"{p}: cannot read: {exc.strerror}") from None
+    if len(image) > MAX_BYTES:
+        raise ParamFileError(f"{p}: larger than {MAX_BYTES} bytes")
+    return decode(image, str(p))
+
+
+def make(controller: str, arith: str, scalars: dict[str, float],
+         tables: dict[str, Sequence[float]]) -> NodeParams:
+    """Build from plain values (tests, tools)."""
+    return NodeParams(controller, arith, dict(scalars),
+                      {k: tuple(float(x) for x in v) for k, v in tables.items()})
