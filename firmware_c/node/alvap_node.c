@@ -9,8 +9,9 @@
  *
  * Frames (harness/canbus/alvap.dbc): receives SENS_RATE, SENS_ATT, GUID_A,
  * GUID_B (kernel receive filter on exactly these IDs, standard frames only);
- * sends CMD every control cycle and the three FC_STATUS frames every
- * --status-every cycles and once more (Final = 1) at shutdown.
+ * sends CMD every control cycle and the three FC_STATUS frames once when
+ * ready (bound to the interface), every --status-every cycles, and once more
+ * (Final = 1) at shutdown.
  *
  * Receive checks, in order, each counted: DLC (ErrDlc), E2E CRC (ErrCrc),
  * value range (ErrRange), rolling counter repeated or stale (ErrCounter).
@@ -798,6 +799,7 @@ int main(int argc, char **argv)
         (void)sigaction(SIGTERM, &sa, NULL);
     }
     n->cmd_state = CMD_WAIT;
+    send_status(n, 0u); /* "ready": the plant side waits for this */
     rc = (n->opt.realtime != 0u) ? loop_realtime(n) : loop_lockstep(n);
     send_status(n, 1u);
     (void)close(n->fd);

@@ -1,0 +1,7 @@
+"""CAN-in-the-loop: the DBC message set, its codec, the flight-computer node's
+plant-side backend (python-can, SocketCAN), logs, fault injection and vcan0
+helpers. See ``harness/canbus/alvap.dbc`` for the message set."""
+
+from .codec import Codec, CanCodecError, crc8_j1850, database, e2e_crc
+
+__all__ = ["Codec", "CanCodecError", "crc8_j1850", "database", "e2e_crc"]

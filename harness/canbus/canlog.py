@@ -1,0 +1,90 @@
+"""Frame logs of a CAN run: candump's log format plus a decoded CSV.
+
+``frames.log`` is written by python-can's :class:`can.CanutilsLogWriter`
+(the format of ``candump -L``), so ``canplayer -I frames.log`` replays it and
+``cantools decode`` or any candump-aware tool reads it. ``frames.csv`` has one
+row per frame: time, direction, ID, frame name, DLC, data, receiver-check
+result and the decoded signals.
+
+The candump log is written as frames come in; the CSV (decoding is the slow
+part) is written from memory on :meth:`FrameLog.close`. The backend closes the
+log on every exit path, errors included, so a run that stops early keeps its
+log so far.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+from pathlib import Path
+import can
+
+from .codec import Codec, CanCodecError
+
+CSV_HEADER = ["time_s", "dir", "id", "name", "dlc", "data", "check", "signals"]
+
+
+class FrameLog:
+    """Append-only log of every frame the plant side saw on the bus."""
+
+    def __init__(self, directory: str | Path, channel: str, codec: Codec,
+                 stem: str = "frames") -> None:
+        self.dir = Path(directory)
+        self.dir.mkdir(parents=True, exist_ok=True)
+        self.log_path = self.dir / f"{stem}.log"
+        self.csv_path = self.dir / f"{stem}.csv"
+        self.codec = codec
+        self.channel = channel
+        self._writer = can.CanutilsLogWriter(str(self.log_path), channel=channel, append=False)
+        self._rows: list[tuple[float, str, int, bytes]] = []
+        self.n = 0
+        self._closed = False
+
+    def add(self, msg: can.Message, direction: str) -> None:
+        """Log one frame ("tx" sent by the plant, "rx" from the node)."""
+        self._writer.on_message_received(msg)
+        self._rows.append((float(msg.timestamp), direction, int(msg.arbitration_id),
+                           bytes(msg.data)))
+        self.n += 1
+
+    def frames(self) -> list[tuple[int, bytes]]:
+        """(ID, data) of every logged frame, in order."""
+        return [(fid, data) for _, _, fid, data in self._rows]
+
+    def close(self) -> None:
+        """Flush the candump log and write the decoded CSV. Idempotent."""
+        if self._closed:
+            return
+        self._closed = True
+        self._writer.stop()
+        with self.csv_path.open("w", newline="") as fh:
+            w = csv.writer(fh)
+            w.writerow(CSV_HEADER)
+            for ts, direction, fid, data in self._rows:
+                try:
+                    name = self.codec.message(fid).name
+                except CanCodecError:
+                    name = ""
+                check = self.codec.check(fid, data) or "ok"
+                sig = ""
+                if name and len(data) == 8:
+                    vals = self.codec.decode(fid, data)
+                    sig = " ".join(f"{k}={_fmt(v)}" for k, v in vals.items())
+                w.writerow([f"{ts:.6f}", direction, f"{fid:03X}", name, len(data),
+                            data.hex().upper(), check, sig])
+
+
+def _fmt(v: float) -> str:
+    if math.isnan(v):
+        return "nan"
+    return repr(int(v)) if float(v).is_integer() else repr(float(v))
+
+
+def read_candump(path: str | Path) -> list[tuple[int, bytes]]:
+    """(ID, data) of every frame of a candump ``-L`` log, in order."""
+    out: list[tuple[int, bytes]] = []
+    for msg in can.CanutilsLogReader(str(path)):
+        if msg.is_error_frame:
+            continue
+        out.append((int(msg.arbitration_id), bytes(msg.data)))
+    return out

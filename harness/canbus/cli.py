@@ -1,0 +1,293 @@
+"""``alvap vcan ...`` and ``alvap can ...`` subcommands.
+
+:func:`register` adds them to the ``alvap`` CLI's subparsers. Every handler
+is ``args.func(args) -> int``: it prints its own one-line error on stderr and
+returns 2 for a user mistake (bad file, bad option, no vcan0), 1 for a run
+that failed (node died, timeout); no tracebacks.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+from pathlib import Path
+from typing import Any, Callable
+
+from pysim.errors import AlvapError
+
+USER_ERRORS = 2
+RUN_FAILED = 1
+
+
+def _err(msg: str, code: int = USER_ERRORS) -> int:
+    print(f"alvap: error: {msg}", file=sys.stderr)
+    return code
+
+
+def _guard(fn: Callable[[argparse.Namespace], int]) -> Callable[[argparse.Namespace], int]:
+    def run(args: argparse.Namespace) -> int:
+        from .backend import CanNodeError
+
+        try:
+            return fn(args)
+        except CanNodeError as exc:
+            return _err(str(exc), RUN_FAILED)
+        except (AlvapError, ValueError, OSError) as exc:
+            return _err(str(exc).splitlines()[0] if str(exc) else type(exc).__name__)
+        except KeyboardInterrupt:
+            return _err("interrupted", 130)
+    return run
+
+
+# ---- vcan -----------------------------------------------------------------------
+
+def _vcan_up(args: argparse.Namespace) -> int:
+    from .vcan import vcan_up
+
+    print(vcan_up(args.name))
+    return 0
+
+
+def _vcan_vm(args: argparse.Namespace) -> int:
+    from .vcan import run_in_vm
+
+    cmd = list(args.cmd)
+    if cmd and cmd[0] == "--":
+        cmd = cmd[1:]
+    if not cmd:
+        return _err("no command given (usage: alvap vcan vm -- CMD ...)")
+    return run_in_vm(cmd, kernel=args.kernel, rwdirs=args.rwdir, memory=args.memory,
+                     kvm=args.kvm)
+
+
+# ---- can ------------------------------------------------------------------------
+
+def load_can_run_config(path: str | Path) -> tuple[Any, Any]:
+    """A run config with an optional ``[can]`` section (and ``[can.faults]``):
+    returns (RunConfig, CanConfig). ``run.backend`` may say "can"."""
+    from harness.config import parse_run_config, read_toml
+
+    from .backend import CanConfig
+
+    p = Path(path)
+    data = read_toml(p)
+    can_sec = data.pop("can", {})
+    if not isinstance(can_sec, dict):
+        raise AlvapError(f"{p}: [can] must be a table")
+    run = data.get("run", {})
+    if isinstance(run, dict) and run.get("backend") == "can":
+        run = dict(run)
+        del run["backend"]
+        data["run"] = run
+    cfg = parse_run_config(data, src=str(p), base=p.parent)
+    try:
+        ccfg = CanConfig.from_dict(can_sec, f"{p}: can")
+    except ValueError as exc:  # FaultConfigError
+        raise AlvapError(f"{p}: {exc}") from None
+    return cfg, ccfg
+
+
+def _can_run(args: argparse.Namespace) -> int:
+    from dataclasses import replace
+
+    from harness.runner import RunAborted, Setup, run
+
+    from .backend import CanNodeError, make_can_backend, quantize_input, quantize_output
+    from .vcan import have_interface
+
+    cfg, ccfg = load_can_run_config(args.config)
+    changes: dict[str, Any] = {}
+    if args.mode:
+        changes["mode"] = args.mode
+    if args.channel:
+        changes["channel"] = args.channel
+    if args.duration is not None:
+        if not (math.isfinite(args.duration) and args.duration > 0):
+            return _err("--duration must be > 0")
+        cfg = cfg.with_(duration_s=float(args.duration))
+    out = Path(args.out) if args.out else Path("out") / f"can_{cfg.name}"
+    out.mkdir(parents=True, exist_ok=True)
+    changes["log_dir"] = str(out)
+    ccfg = replace(ccfg, **changes)
+    if not have_interface(ccfg.channel):
+        return _err(f"no CAN interface {ccfg.channel}: 'alvap vcan up' (root) or run "
+                    f"inside 'alvap vcan vm -- alvap can run {args.config}'")
+    setup = Setup.from_config(cfg)
+    backend = make_can_backend(cfg.controller, cfg.arithmetic, setup.tuning, setup.vehicle,
+                               ccfg)
+    status = 0
+    try:
+        try:
+            rec = run(setup, backend)
+        except RunAborted as exc:
+            exc.records.to_csv(out / "records.csv")
+            backend.close()
+            _write_report(out, backend.report(), None)
+            return _err(f"{exc} (logs in {out})", RUN_FAILED)
+        rec.to_csv(out / "records.csv")
+    finally:
+        backend.close()
+    report = backend.report()
+    cmp: dict[str, Any] | None = None
+    if args.compare:
+        import numpy as np
+
+        from harness.runner import make_backend
+
+        ref_backend = make_backend(cfg.with_(backend="ctypes"), setup.tuning, setup.vehicle)
+        try:
+            ref = run(Setup.from_config(cfg), ref_backend, input_filter=quantize_input,
+                      output_filter=quantize_output)
+        finally:
+            ref_backend.close()
+        d = np.abs(rec["delta_c"] - ref["delta_c"][: len(rec)])
+        cmp = {"cycles": int(d.size), "max_abs_delta_c_diff_rad": float(d.max()),
+               "identical_cycles": int(np.count_nonzero(d == 0.0))}
+        report["compare_ctypes_quantized"] = cmp
+        if ccfg.mode == "lockstep" and d.max() != 0.0:
+            status = RUN_FAILED
+    _write_report(out, report, cmp)
+    _print_summary(report)
+    if status:
+        return _err("lockstep CAN run differs from ctypes with the same quantization",
+                    RUN_FAILED)
+    del CanNodeError
+    return 0
+
+
+def _write_report(out: Path, report: dict[str, Any], cmp: dict[str, Any] | None) -> None:
+    (out / "can_report.json").write_text(json.dumps(report, indent=2, default=str) + "\n")
+
+
+def _print_summary(r: dict[str, Any]) -> None:
+    p, n, s = r["plant"], r["node"], r["status"]
+    print(f"{r['backend']}: {r['cycles']} cycles, {p['commands']} commands, "
+          f"{r['frames_logged']} frames logged in {r['log_dir']}")
+    if r["backend"].endswith("realtime"):
+        print(f"  latency p50/p99/max: {1e3 * p['latency_p50_s']:.3f} / "
+              f"{1e3 * p['latency_p99_s']:.3f} / {1e3 * p['latency_max_s']:.3f} ms; "
+              f"command period jitter std {1e3 * p['cmd_jitter_std_s']:.3f} ms, "
+              f"max |dev| {1e3 * p['cmd_jitter_max_abs_s']:.3f} ms; "
+              f"missed cycles {p['missed_cycles']}")
+    if n:
+        print(f"  node: overruns {n.get('overruns')}, cycle time p50/p99/max "
+              f"{1e6 * n.get('exec_p50_s', 0):.0f} / {1e6 * n.get('exec_p99_s', 0):.0f} / "
+              f"{1e6 * n.get('exec_max_s', 0):.0f} us, timeouts {n.get('timeouts')}, "
+              f"rejected dlc/crc/counter/range {n.get('err_dlc')}/{n.get('err_crc')}/"
+              f"{n.get('err_counter')}/{n.get('err_range')}")
+    if s:
+        print(f"  status frame: cycles {s.get('CycleCount', 0):.0f}, overruns "
+              f"{s.get('Overruns', 0):.0f}, worst cycle {1e6 * s.get('WorstCycle', 0):.0f} us")
+    if "compare_ctypes_quantized" in r:
+        c = r["compare_ctypes_quantized"]
+        print(f"  vs ctypes with DBC quantization: max |delta_c diff| "
+              f"{c['max_abs_delta_c_diff_rad']:.3g} rad, {c['identical_cycles']}/"
+              f"{c['cycles']} cycles identical")
+
+
+def _can_busload(args: argparse.Namespace) -> int:
+    from .busload import format_report
+
+    if not (math.isfinite(args.rate_hz) and args.rate_hz > 0):
+        return _err("--rate-hz must be > 0")
+    if args.status_every < 1:
+        return _err("--status-every must be >= 1")
+    print(format_report(args.rate_hz, args.status_every))
+    return 0
+
+
+def _can_messages(args: argparse.Namespace) -> int:
+    print(message_table())
+    return 0
+
+
+def message_table() -> str:
+    """The message set as a Markdown table (README)."""
+    from .codec import Codec
+
+    c = Codec()
+    lines = ["| ID | frame | sender | signal | bits | scale | unit | range |",
+             "|---|---|---|---|---|---|---|---|"]
+    for m in sorted(c.db.messages, key=lambda m: m.frame_id):
+        for s in m.signals:
+            if s.name in ("Crc", "Counter"):
+                continue
+            lines.append(f"| 0x{m.frame_id:03X} | {m.name} | {', '.join(m.senders)} | "
+                         f"{s.name} | {s.start}\\|{s.length}{'s' if s.is_signed else 'u'} | "
+                         f"{s.scale:g} | {s.unit or ''} | {s.minimum:g} .. {s.maximum:g} |")
+    lines.append("")
+    lines.append("Every frame: byte 0 = E2E CRC-8 SAE J1850 over ID + bytes 1..7, "
+                 "bits 8..11 = rolling counter.")
+    return "\n".join(lines)
+
+
+def register(subparsers: Any) -> None:
+    """Add ``vcan`` and ``can`` to the ``alvap`` CLI."""
+    vp = subparsers.add_parser("vcan", help="make a virtual CAN interface, or run in a VM "
+                               "that has one",
+                               description="vcan0 on a Linux host, or a throwaway micro-VM "
+                               "with vcan0 where the kernel has no CAN.")
+    vsub = vp.add_subparsers(dest="vcan_cmd", metavar="{up,vm}")
+    vsub.required = True
+    up = vsub.add_parser("up", help="modprobe vcan and create the interface (root)",
+                         description="Create and bring up a vcan interface (needs root and "
+                         "a kernel with CAN).")
+    up.add_argument("--name", default="vcan0", help="interface name (default vcan0)")
+    up.set_defaults(func=_guard(_vcan_up))
+    vm = vsub.add_parser("vm", help="run a command inside a micro-VM with vcan0",
+                         description="Boot the distribution kernel with virtme-ng (qemu, "
+                         "software emulation), create vcan0, run CMD in the current folder "
+                         "and return its exit status. Example: alvap vcan vm -- pytest -m can",
+                         usage="alvap vcan vm [options] -- CMD ...")
+    vm.add_argument("--kernel", help="kernel image (default: newest /boot/vmlinuz-*, or "
+                    "ALVAP_VM_KERNEL)")
+    vm.add_argument("--rwdir", action="append", default=[],
+                    help="extra folder the guest may write (the current folder always is)")
+    vm.add_argument("--memory", help="guest memory, e.g. 2G")
+    vm.add_argument("--kvm", action="store_true", help="use KVM (hangs on some nested hosts)")
+    vm.add_argument("cmd", nargs=argparse.REMAINDER, help="-- then the command")
+    vm.set_defaults(func=_guard(_vcan_vm))
+
+    cp = subparsers.add_parser("can", help="CAN-in-the-loop runs and message-set reports",
+                               description="Run a case with the autopilot on the flight-"
+                               "computer node over SocketCAN; report bus load.")
+    csub = cp.add_subparsers(dest="can_cmd", metavar="{run,busload,messages}")
+    csub.required = True
+    r = csub.add_parser("run", help="fly one case over CAN",
+                        description="Fly a run config (TOML; optional [can] and [can.faults] "
+                        "sections) with the node on vcan0. Writes records.csv, frames.log "
+                        "(candump format), frames.csv, node_stats.json, can_report.json.")
+    r.add_argument("config", help="run config TOML")
+    r.add_argument("--mode", choices=("lockstep", "realtime"), help="override can.mode")
+    r.add_argument("--channel", help="override can.channel (default vcan0)")
+    r.add_argument("--duration", type=float, help="override run.duration_s [s]")
+    r.add_argument("--out", help="output folder (default out/can_<name>)")
+    r.add_argument("--compare", action="store_true",
+                   help="also fly ctypes with the DBC quantization and compare delta_c")
+    r.set_defaults(func=_guard(_can_run))
+    b = csub.add_parser("busload", help="bus load of the message set",
+                        description="Bus load at a control rate against 500 kbit/s and "
+                        "1 Mbit/s, nominal and with worst-case bit stuffing.")
+    b.add_argument("--rate-hz", type=float, default=100.0, help="control rate (default 100)")
+    b.add_argument("--status-every", type=int, default=10,
+                   help="cycles between status frames (default 10)")
+    b.set_defaults(func=_guard(_can_busload))
+    m = csub.add_parser("messages", help="print the message table (Markdown)",
+                        description="The DBC message set as a Markdown table.")
+    m.set_defaults(func=_guard(_can_messages))
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Stand-alone entry (``python -m harness.canbus.cli``) until the main CLI wires it."""
+    ap = argparse.ArgumentParser(prog="alvap")
+    sub = ap.add_subparsers(dest="cmd", metavar="{vcan,can}")
+    sub.required = True
+    register(sub)
+    args = ap.parse_args(argv)
+    return int(args.func(args))
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

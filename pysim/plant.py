@@ -1,0 +1,221 @@
+"""The linear time-varying pitch plant of the seed paper, eqs. (10), (11),
+with the thrust-vector servo (eq. 15) and the rate gyro (eq. 16).
+
+States (all SI): v_z [m/s], q [rad/s], theta [rad] (from the launch
+attitude), delta [rad] (actual deflection), and the two gyro states.
+
+    v_z'   = Z_V (v_z - w) + Z_q q + G(theta) + Z_delta delta      eq. (10)
+    q'     = M_VZ (v_z - w) + M_q q + M_delta delta               eq. (11)
+    theta' = q
+    delta' = clip((clip(delta_c, +-delta_max) - delta) / tau, +-rate_max)
+    y''    = wg^2 (q - y) - 2 zeta wg y'      gyro, wg = 80 pi, 2 zeta wg = 40 pi
+
+G(theta) is Z_theta theta in the paper's linear form (``gravity="linear"``)
+or g cos(Theta_0 + theta) - g cos(Theta_0) with Theta_0 the launch attitude
+(``gravity="nonlinear"``), which removes the first-order v_z drift of the
+linear form as theta moves far from the launch attitude.
+
+Wind w enters through the air-relative normal velocity. The angle of attack
+is alpha = (v_z - w) / V (0 where V < 1 m/s, to guard the lift-off point).
+
+Integration: classic fixed-step RK4 at ``substeps`` steps per control period
+(>= 10), coefficients linearly interpolated at every stage time, the command
+held constant over the period (zero-order hold). Pure Python floats in the
+inner loop: same inputs, same numbers, bit for bit.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Callable
+
+import numpy as np
+
+from pysim.errors import ConfigError
+from pysim.vehicle import COEFFICIENTS, Vehicle
+
+G0 = 9.80665
+
+
+@dataclass(frozen=True)
+class PlantConfig:
+    """Actuator, gyro and integration settings of the plant."""
+
+    servo_tau_s: float = 0.1               # eq. (15)
+    servo_rate_limit_deg_s: float = 25.0   # paper: |d delta/dt| < 25 deg/s
+    servo_limit_deg: float = 6.0           # mechanical deflection limit
+    gyro_wn_radps: float = 80.0 * math.pi  # eq. (16)
+    gyro_2zw_radps: float = 40.0 * math.pi # eq. (16)
+    gravity: str = "linear"                # "linear" (paper) or "nonlinear"
+    min_substeps: int = 10
+
+    def validate(self) -> None:
+        for name in ("servo_tau_s", "servo_rate_limit_deg_s", "servo_limit_deg",
+                     "gyro_wn_radps", "gyro_2zw_radps"):
+            v = getattr(self, name)
+            if not isinstance(v, (int, float)) or not math.isfinite(v) or v <= 0:
+                raise ConfigError(f"plant {name}: {v!r} must be a finite number > 0")
+        if self.gravity not in ("linear", "nonlinear"):
+            raise ConfigError(f"plant gravity: {self.gravity!r} must be 'linear' or 'nonlinear'")
+
+
+_IDX = {name: k for k, name in enumerate(COEFFICIENTS)}
+
+
+class Plant:
+    """Pitch plant of one vehicle, with wind and coefficient errors."""
+
+    def __init__(
+        self,
+        vehicle: Vehicle,
+        cfg: PlantConfig | None = None,
+        wind: Callable[[float], float] | None = None,
+        errors: dict[str, float] | None = None,
+    ) -> None:
+        self.cfg = cfg or PlantConfig()
+        self.cfg.validate()
+        errors = dict(errors or {})
+        for name, k in errors.items():
+            if name not in COEFFICIENTS:
+                raise ConfigError(
+                    f"uncertainty on {name!r}: not a plant coefficient "
+                    f"(one of {', '.join(COEFFICIENTS)})"
+                )
+            if not isinstance(k, (int, float)) or not math.isfinite(k):
+                raise ConfigError(f"uncertainty factor of {name}: {k!r} is not a finite number")
+        self.vehicle = vehicle
+        self.errors = errors
+        self.wind = wind or (lambda t: 0.0)
+        truth = vehicle.scaled(errors) if errors else vehicle
+        t = np.asarray(vehicle.t, dtype=np.float64)
+        self._t = [float(x) for x in t]
+        # Per segment: base values and slopes of each coefficient.
+        cols = np.array([truth[c] for c in COEFFICIENTS])  # (7, n)
+        slope = np.diff(cols, axis=1) / np.diff(t)
+        self._base = [[float(x) for x in cols[:, i]] for i in range(t.size - 1)]
+        self._slope = [[float(x) for x in slope[:, i]] for i in range(t.size - 1)]
+        self._v = np.asarray(vehicle["V_mps"], dtype=np.float64)
+        self._qbar = np.asarray(vehicle["qbar_Pa"], dtype=np.float64)
+        if self.cfg.gravity == "nonlinear":
+            if "theta0_deg" not in vehicle.columns:
+                raise ConfigError(
+                    f"{vehicle.source}: gravity='nonlinear' needs a theta0_deg column"
+                )
+            self._theta_launch = math.radians(float(vehicle["theta0_deg"][0]))
+        else:
+            self._theta_launch = 0.0
+        self.reset()
+
+    def reset(self) -> None:
+        self.t = 0.0
+        self.x = [0.0, 0.0, 0.0, 0.0, 0.0, 0.0]  # v_z, q, theta, delta, y, y'
+        self.rate_limited_s = 0.0
+
+    # -- queries -----------------------------------------------------------
+    def coefficients(self, t: float) -> dict[str, float]:
+        """The true plant coefficients at time t (after the errors)."""
+        i = self._segment(t)
+        tt = min(max(t, self._t[0]), self._t[-1])
+        dt = tt - self._t[i]
+        return {c: self._base[i][k] + self._slope[i][k] * dt for c, k in _IDX.items()}
+
+    def speed(self, t: float) -> float:
+        return float(np.interp(t, self.vehicle.t, self._v))
+
+    def qbar(self, t: float) -> float:
+        return float(np.interp(t, self.vehicle.t, self._qbar))
+
+    def measure_gyro(self) -> float:
+        """Rate-gyro output (eq. 16) [rad/s]."""
+        return self.x[4]
+
+    def _segment(self, t: float) -> int:
+        tt = self._t
+        if t <= tt[0]:
+            return 0
+        if t >= tt[-1]:
+            return len(tt) - 2
+        return int(np.searchsorted(tt, t, side="right")) - 1
+
+    # -- integration -------------------------------------------------------
+    def advance(self, delta_c: float, duration: float, substeps: int) -> None:
+        """Integrate over ``duration`` seconds with delta_c held (ZOH)."""
+        if substeps < self.cfg.min_substeps:
+            raise ConfigError(
+                f"plant substeps {substeps}: at least {self.cfg.min_substeps} per control period"
+            )
+        cfg = self.cfg
+        h = duration / substeps
+        tau_inv = 1.0 / cfg.servo_tau_s
+        rmax = math.radians(cfg.servo_rate_limit_deg_s)
+        dmax = math.radians(cfg.servo_limit_deg)
+        dc = min(max(delta_c, -dmax), dmax)
+        wn2 = cfg.gyro_wn_radps ** 2
+        c2 = cfg.gyro_2zw_radps
+        wind = self.wind
+        nonlinear = cfg.gravity == "nonlinear"
+        th0 = self._theta_launch
+        cth0 = G0 * math.cos(th0)
+        tk = self._t
+        nseg = len(tk) - 1
+        t_start = self.t
+        t = t_start
+        vz, q, th, d, y, yd = self.x
+        limited = 0
+        i = self._segment(t)
+        cos = math.cos
+
+        for _ in range(substeps):
+            while i < nseg - 1 and t >= tk[i + 1]:
+                i += 1
+            b = self._base[i]
+            s = self._slope[i]
+            t0 = tk[i]
+            stage = []
+            for tau in (t, t + 0.5 * h, t + h):
+                dt = min(max(tau, tk[0]), tk[-1]) - t0
+                stage.append((
+                    b[0] + s[0] * dt, b[1] + s[1] * dt, b[2] + s[2] * dt, b[3] + s[3] * dt,
+                    b[4] + s[4] * dt, b[5] + s[5] * dt, b[6] + s[6] * dt, wind(tau),
+                ))
+            if abs((dc - d) * tau_inv) > rmax:
+                limited += 1
+
+            def f(st, vz, q, th, d, y, yd):  # noqa: ANN001 - hot path
+                zv, zq, zth, zd, mvz, mq, md, w = st
+                vr = vz - w
+                grav = (G0 * cos(th0 + th) - cth0) if nonlinear else zth * th
+                dd = (dc - d) * tau_inv
+                if dd > rmax:
+                    dd = rmax
+                elif dd < -rmax:
+                    dd = -rmax
+                return (
+                    zv * vr + zq * q + grav + zd * d,
+                    mvz * vr + mq * q + md * d,
+                    q,
+                    dd,
+                    yd,
+                    wn2 * (q - y) - c2 * yd,
+                )
+
+            k1 = f(stage[0], vz, q, th, d, y, yd)
+            hh = 0.5 * h
+            k2 = f(stage[1], vz + hh * k1[0], q + hh * k1[1], th + hh * k1[2],
+                   d + hh * k1[3], y + hh * k1[4], yd + hh * k1[5])
+            k3 = f(stage[1], vz + hh * k2[0], q + hh * k2[1], th + hh * k2[2],
+                   d + hh * k2[3], y + hh * k2[4], yd + hh * k2[5])
+            k4 = f(stage[2], vz + h * k3[0], q + h * k3[1], th + h * k3[2],
+                   d + h * k3[3], y + h * k3[4], yd + h * k3[5])
+            h6 = h / 6.0
+            vz += h6 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0])
+            q += h6 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1])
+            th += h6 * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2])
+            d += h6 * (k1[3] + 2.0 * k2[3] + 2.0 * k3[3] + k4[3])
+            y += h6 * (k1[4] + 2.0 * k2[4] + 2.0 * k3[4] + k4[4])
+            yd += h6 * (k1[5] + 2.0 * k2[5] + 2.0 * k3[5] + k4[5])
+            t = t_start + (_ + 1) * h
+        self.t = t_start + duration
+        self.x = [vz, q, th, d, y, yd]
+        self.rate_limited_s += limited * h

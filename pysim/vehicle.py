@@ -1,0 +1,157 @@
+"""Vehicle data sets: loading, validation, interpolation in time.
+
+A vehicle file is a CSV with one row per flight time and at least the
+columns in :data:`REQUIRED_COLUMNS` (units in the column names or in
+``REFERENCE_VEHICLE.md``). Extra columns are kept. The default vehicle is the
+documented reference vehicle shipped in ``pysim/data``.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+from dataclasses import dataclass, field
+from importlib import resources
+from pathlib import Path
+
+import numpy as np
+
+from pysim.errors import VehicleFileError
+
+#: Columns a vehicle file must have: flight time, speed, dynamic pressure,
+#: the nominal pitch-rate program and the coefficients of eqs. (10)-(11).
+REQUIRED_COLUMNS: tuple[str, ...] = (
+    "t_s",
+    "V_mps",
+    "qbar_Pa",
+    "qref_radps",
+    "Z_V",
+    "Z_q",
+    "Z_theta",
+    "Z_delta",
+    "M_VZ",
+    "M_q",
+    "M_delta",
+)
+
+#: Plant coefficients of eqs. (10)-(11), the ones uncertainty cases scale.
+COEFFICIENTS: tuple[str, ...] = ("Z_V", "Z_q", "Z_theta", "Z_delta", "M_VZ", "M_q", "M_delta")
+
+MAX_ROWS = 64  # the on-board tables hold at most ALVAP_TABLE_MAX points
+
+
+def default_vehicle_path() -> Path:
+    """Path of the reference vehicle shipped with the package."""
+    return Path(str(resources.files("pysim") / "data" / "reference_vehicle.csv"))
+
+
+@dataclass(frozen=True)
+class Vehicle:
+    """A validated vehicle data set: one float64 array per column."""
+
+    source: str
+    columns: dict[str, np.ndarray] = field(repr=False)
+
+    @property
+    def t(self) -> np.ndarray:
+        """Table times [s]."""
+        return self.columns["t_s"]
+
+    @property
+    def t_end(self) -> float:
+        """Last table time [s]."""
+        return float(self.columns["t_s"][-1])
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        return self.columns[name]
+
+    def at(self, name: str, t: float) -> float:
+        """Column ``name`` linearly interpolated at time t (held outside)."""
+        return float(np.interp(t, self.columns["t_s"], self.columns[name]))
+
+    def scaled(self, factors: dict[str, float]) -> Vehicle:
+        """A copy with coefficient columns multiplied by ``factors``."""
+        cols = dict(self.columns)
+        for name, k in factors.items():
+            if name not in cols:
+                raise VehicleFileError(f"{self.source}: no column {name!r} to scale")
+            cols[name] = cols[name] * float(k)
+        return Vehicle(source=self.source, columns=cols)
+
+
+def load_vehicle(path: str | Path | None = None) -> Vehicle:
+    """Load and validate a vehicle CSV (the reference vehicle by default).
+
+    Raises :class:`VehicleFileError` naming the file, row and column of the
+    first problem: missing file, missing column, non-numeric or non-finite
+    value, non-increasing time, fewer than 2 or more than 64 rows,
+    M_delta zero or changing sign, negative speed or dynamic pressure.
+    """
+    p = Path(path) if path is not None else default_vehicle_path()
+    name = str(p)
+    try:
+        text = p.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise VehicleFileError(f"{name}: file not found") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise VehicleFileError(f"{name}: cannot read: {exc}") from None
+    lines = [ln for ln in text.splitlines() if ln.strip() and not ln.lstrip().startswith("#")]
+    if not lines:
+        raise VehicleFileError(f"{name}: empty file (expected a CSV header and rows)")
+    reader = csv.reader(lines)
+    header = [h.strip() for h in next(reader)]
+    missing = [c for c in REQUIRED_COLUMNS if c not in header]
+    if missing:
+        raise VehicleFileError(f"{name}: missing column(s) {', '.join(missing)} in the header")
+    if len(set(header)) != len(header):
+        raise VehicleFileError(f"{name}: duplicate column names in the header")
+    rows: list[list[float]] = []
+    for rowno, raw in enumerate(reader, start=2):
+        if len(raw) != len(header):
+            raise VehicleFileError(
+                f"{name}: row {rowno}: {len(raw)} fields, header has {len(header)}"
+            )
+        vals: list[float] = []
+        for col, cell in zip(header, raw):
+            try:
+                v = float(cell)
+            except ValueError:
+                raise VehicleFileError(
+                    f"{name}: row {rowno}, column {col}: {cell.strip()!r} is not a number"
+                ) from None
+            if not math.isfinite(v):
+                raise VehicleFileError(f"{name}: row {rowno}, column {col}: value is not finite")
+            vals.append(v)
+        rows.append(vals)
+    if len(rows) < 2:
+        raise VehicleFileError(f"{name}: {len(rows)} data row(s); at least 2 are needed")
+    if len(rows) > MAX_ROWS:
+        raise VehicleFileError(
+            f"{name}: {len(rows)} data rows; the on-board tables hold at most {MAX_ROWS}"
+        )
+    data = np.array(rows, dtype=np.float64)
+    cols = {h: data[:, k].copy() for k, h in enumerate(header)}
+    t = cols["t_s"]
+    for k in range(1, len(t)):
+        if not t[k] > t[k - 1]:
+            raise VehicleFileError(
+                f"{name}: row {k + 2}, column t_s: time {t[k]:g} does not increase "
+                f"(previous {t[k - 1]:g})"
+            )
+    md = cols["M_delta"]
+    for k, v in enumerate(md):
+        if v == 0.0 or (v > 0) != (md[0] > 0):
+            raise VehicleFileError(
+                f"{name}: row {k + 2}, column M_delta: {v:g} is zero or changes sign "
+                "(the vehicle would lose control authority)"
+            )
+    for col in ("V_mps", "qbar_Pa"):
+        bad = np.nonzero(cols[col] < 0)[0]
+        if bad.size:
+            raise VehicleFileError(
+                f"{name}: row {int(bad[0]) + 2}, column {col}: negative value {cols[col][bad[0]]:g}"
+            )
+    for col, arr in cols.items():
+        cols[col] = arr
+        arr.setflags(write=False)
+    return Vehicle(source=name, columns=cols)
