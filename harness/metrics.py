@@ -1,0 +1,95 @@
+"""Per-run figures of merit, computed from records only.
+
+All angles are reported in degrees for a reader; the records stay SI.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+
+from harness.runner import Records, write_csv_atomic
+
+#: Metric name -> (unit, description), in table order.
+METRICS: dict[str, tuple[str, str]] = {
+    "rate_err_rms": ("deg/s", "RMS pitch-rate realization error q_c - q"),
+    "rate_err_max": ("deg/s", "max |q_c - q|"),
+    "angle_err_rms": ("deg", "RMS pitch-angle error theta_c - theta"),
+    "angle_err_max": ("deg", "max |theta_c - theta|"),
+    "effort": ("deg s", "control effort, integral of |delta_c| dt"),
+    "delta_peak": ("deg", "peak |delta_c|"),
+    "rate_limited": ("s", "time the servo spent on its 25 deg/s rate limit"),
+    "alpha_peak": ("deg", "peak |alpha|, alpha = (v_z - w)/V"),
+    "qbar_alpha_peak": ("kPa deg", "peak qbar |alpha|"),
+    "sat_cycles": ("-", "control cycles with the command saturated"),
+}
+
+
+def compute_metrics(r: Records) -> dict[str, float]:
+    """Figures of merit of one run (see :data:`METRICS`)."""
+    d = r.data
+    if len(r) == 0:
+        return {k: math.nan for k in METRICS}
+    t = d["t_s"]
+    dt = float(t[1] - t[0]) if t.size > 1 else 0.0
+    eq = np.degrees(d["q_c"] - d["q"])
+    eth = np.degrees(d["theta_c"] - d["theta"])
+    dc = np.degrees(d["delta_c"])
+    return {
+        "rate_err_rms": float(np.sqrt(np.mean(eq ** 2))),
+        "rate_err_max": float(np.max(np.abs(eq))),
+        "angle_err_rms": float(np.sqrt(np.mean(eth ** 2))),
+        "angle_err_max": float(np.max(np.abs(eth))),
+        "effort": float(np.sum(np.abs(dc)) * dt),
+        "delta_peak": float(np.max(np.abs(dc))),
+        "rate_limited": float(d["rate_limited_s"][-1]),
+        "alpha_peak": float(np.degrees(np.max(np.abs(d["alpha"])))),
+        "qbar_alpha_peak": float(np.degrees(np.max(np.abs(d["qbar_alpha"]))) / 1000.0),
+        "sat_cycles": float(np.sum((d["status"].astype(np.int64) & 1) != 0)),
+    }
+
+
+def metrics_rows(results: dict[tuple[str, str], Records]) -> list[dict[str, object]]:
+    """One row per (case, controller) with every metric."""
+    rows: list[dict[str, object]] = []
+    for (case, ctl), rec in results.items():
+        row: dict[str, object] = {"case": case, "controller": ctl}
+        row.update(compute_metrics(rec))
+        rows.append(row)
+    return rows
+
+
+def _fmt(v: object) -> str:
+    if isinstance(v, float):
+        if v == 0.0:
+            return "0"
+        return f"{v:.4g}"
+    return str(v)
+
+
+def to_markdown(rows: list[dict[str, object]], keys: list[str] | None = None) -> str:
+    """A GitHub-flavoured Markdown table of metric rows."""
+    keys = keys or list(METRICS)
+    head = ["case", "ctl"] + [f"{k} [{METRICS[k][0]}]" for k in keys]
+    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    for r in rows:
+        lines.append("| " + " | ".join([str(r["case"]), str(r["controller"])]
+                                        + [_fmt(r[k]) for k in keys]) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def write_metrics(rows: list[dict[str, object]], out: Path) -> tuple[Path, Path]:
+    """metrics.csv and metrics.md under ``out`` (each written atomically)."""
+    keys = list(METRICS)
+    csv_path = write_csv_atomic(out / "metrics.csv", ["case", "controller"] + keys,
+                                [np.array([r["case"] for r in rows]),
+                                 np.array([r["controller"] for r in rows])]
+                                + [np.array([r[k] for r in rows], dtype=float) for k in keys],
+                                units=["-", "-"] + [METRICS[k][0] for k in keys])
+    md = out / "metrics.md"
+    tmp = md.with_name(f".{md.name}.tmp")
+    tmp.write_text(to_markdown(rows), encoding="utf-8")
+    tmp.replace(md)
+    return csv_path, md

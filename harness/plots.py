@@ -1,0 +1,118 @@
+"""Review figures in the spirit of the seed paper's Figures 2-6 and 8.
+
+Every function takes records (or tables) and a path, draws with matplotlib's
+non-interactive Agg backend, and writes the file atomically.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from harness.gsdesign import FrozenCheck  # noqa: E402
+from harness.runner import Records  # noqa: E402
+
+STYLE = {"smc": dict(color="tab:blue", lw=1.2, label="SMC"),
+         "gs": dict(color="tab:red", lw=1.0, ls="--", label="GS")}
+
+
+def _save(fig: plt.Figure, path: Path) -> Path:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f".{path.stem}.tmp{path.suffix}")
+    fig.savefig(tmp, dpi=150, bbox_inches="tight")
+    plt.close(fig)
+    os.replace(tmp, path)
+    return path
+
+
+def pitch_program(r: Records, path: Path) -> Path:
+    """Figure 2: desired pitch angle and pitch rate."""
+    fig, ax = plt.subplots(2, 1, figsize=(7, 5), sharex=True)
+    t = r["t_s"]
+    ax[0].plot(t, np.degrees(r["theta_c"]), "k")
+    ax[0].set_ylabel("theta_c [deg]")
+    ax[1].plot(t, np.degrees(r["q_c"]), "k")
+    ax[1].set_ylabel("q_c [deg/s]")
+    ax[1].set_xlabel("flight time [s]")
+    ax[0].set_title("Pitch program (guidance command)")
+    for a in ax:
+        a.grid(alpha=0.3)
+    return _save(fig, path)
+
+
+def case_comparison(case: str, runs: dict[str, Records], path: Path,
+                    title: str | None = None) -> Path:
+    """Figures 3-6: pitch angle, pitch rate, realization error and command."""
+    fig, ax = plt.subplots(4, 1, figsize=(8, 9.5), sharex=True)
+    first = next(iter(runs.values()))
+    t = first["t_s"]
+    ax[0].plot(t, np.degrees(first["theta_c"]), color="0.5", lw=2.5, alpha=0.6, label="command")
+    ax[1].plot(t, np.degrees(first["q_c"]), color="0.5", lw=2.5, alpha=0.6, label="command")
+    for ctl, r in runs.items():
+        st = STYLE.get(ctl, {"label": ctl})
+        ax[0].plot(r["t_s"], np.degrees(r["theta"]), **st)
+        ax[1].plot(r["t_s"], np.degrees(r["q"]), **st)
+        ax[2].plot(r["t_s"], np.degrees(r["q_c"] - r["q"]), **st)
+        ax[3].plot(r["t_s"], np.degrees(r["delta_c"]), **st)
+    labels = ["pitch angle [deg]", "pitch rate [deg/s]", "q_c - q [deg/s]", "delta_c [deg]"]
+    for a, lab in zip(ax, labels):
+        a.set_ylabel(lab)
+        a.grid(alpha=0.3)
+    ax[0].legend(loc="best", fontsize=8)
+    ax[-1].set_xlabel("flight time [s]")
+    ax[0].set_title(title or f"Case {case}: SMC against GS")
+    return _save(fig, path)
+
+
+def wind_profile(r: Records, path: Path) -> Path:
+    """Figure 4(b): the wind profile of a run, and the resulting alpha."""
+    fig, ax = plt.subplots(2, 1, figsize=(7, 4.5), sharex=True)
+    ax[0].plot(r["t_s"], r["w"], "k")
+    ax[0].set_ylabel("wind w [m/s]")
+    ax[0].set_title("Wind profile")
+    ax[1].plot(r["t_s"], np.degrees(r["alpha"]), "tab:blue")
+    ax[1].set_ylabel("alpha [deg]")
+    ax[1].set_xlabel("flight time [s]")
+    for a in ax:
+        a.grid(alpha=0.3)
+    return _save(fig, path)
+
+
+def kc_schedule(t: np.ndarray, kc: np.ndarray, m_delta: np.ndarray, path: Path) -> Path:
+    """Figure 8: the scheduled gain Kc and M_delta Kc."""
+    fig, ax = plt.subplots(2, 1, figsize=(7, 4.5), sharex=True)
+    ax[0].plot(t, kc, "ko-", ms=3)
+    ax[0].set_ylabel("Kc [-]")
+    ax[0].set_title("Scheduled gain of the GS autopilot")
+    ax[1].plot(t, m_delta * kc, "k.-")
+    ax[1].set_ylabel("M_delta Kc [1/s^2]")
+    ax[1].set_xlabel("flight time [s]")
+    for a in ax:
+        a.grid(alpha=0.3)
+    return _save(fig, path)
+
+
+def frozen_check(checks: list[FrozenCheck], path: Path) -> Path:
+    """Frozen-time figures of the GS loop against the paper's criteria."""
+    from harness.gsdesign import OVERSHOOT_MAX_PCT, RISE_MAX_S, SETTLING_MAX_S
+
+    t = np.array([c.t_s for c in checks])
+    fig, ax = plt.subplots(3, 1, figsize=(7, 6), sharex=True)
+    for a, vals, lim, lab in (
+        (ax[0], [c.rise_s for c in checks], RISE_MAX_S, "rise 10-90 % [s]"),
+        (ax[1], [c.overshoot_pct for c in checks], OVERSHOOT_MAX_PCT, "overshoot [%]"),
+        (ax[2], [min(c.settling_s, 60.0) for c in checks], SETTLING_MAX_S, "settling 2 % [s]"),
+    ):
+        a.plot(t, vals, "ko-", ms=3)
+        a.axhline(lim, color="tab:red", ls="--", lw=1)
+        a.set_ylabel(lab)
+        a.grid(alpha=0.3)
+    ax[0].set_title("GS frozen-time step response q/q_c against the design criteria")
+    ax[2].set_xlabel("flight time [s] (settling capped at 60 s = not settled)")
+    return _save(fig, path)
