@@ -5,8 +5,9 @@ become :class:`FirmwareError`; every struct mirror is checked against the
 size the library itself reports (``alvap_sizeof``) when the library loads.
 
 The library is looked up, in order: the ``ALVAP_LIB`` environment variable
-(a file, or a build directory holding ``libalvap.so``), then next to this
-module (where ``pip install`` puts it).
+(a file, or a build directory holding ``libalvap.so``), next to this module
+(where ``pip install`` puts it), then in the installed ``alvap`` distribution
+(for when a source checkout shadows the installed package).
 """
 
 from __future__ import annotations
@@ -108,10 +109,30 @@ def library_path() -> Path:
     here = Path(__file__).resolve().parent / "libalvap.so"
     if here.is_file():
         return here
+    installed = _installed_library()
+    if installed is not None:
+        return installed
     raise LibraryNotFound(
         "libalvap.so not found next to the harness package; install the project "
         "with 'pip install .' or set ALVAP_LIB to a CMake build directory"
     )
+
+
+def _installed_library() -> Path | None:
+    """The library of the installed distribution, for when a source checkout
+    of the package (which has no compiled library) shadows the installed one."""
+    from importlib import metadata
+
+    try:
+        files = metadata.files("alvap") or []
+    except metadata.PackageNotFoundError:
+        return None
+    for f in files:
+        if f.name == "libalvap.so":
+            p = Path(str(f.locate()))
+            if p.is_file():
+                return p
+    return None
 
 
 def _declare(lib: C.CDLL) -> None:
