@@ -166,6 +166,24 @@ class Plant:
         i = self._segment(t)
         cos = math.cos
 
+        def f(st, vz, q, th, d, y, yd):  # noqa: ANN001 - hot path
+            zv, zq, zth, zd, mvz, mq, md, w = st
+            vr = vz - w
+            grav = (G0 * cos(th0 + th) - cth0) if nonlinear else zth * th
+            dd = (dc - d) * tau_inv
+            if dd > rmax:
+                dd = rmax
+            elif dd < -rmax:
+                dd = -rmax
+            return (
+                zv * vr + zq * q + grav + zd * d,
+                mvz * vr + mq * q + md * d,
+                q,
+                dd,
+                yd,
+                wn2 * (q - y) - c2 * yd,
+            )
+
         for _ in range(substeps):
             while i < nseg - 1 and t >= tk[i + 1]:
                 i += 1
@@ -181,24 +199,6 @@ class Plant:
                 ))
             if abs((dc - d) * tau_inv) > rmax:
                 limited += 1
-
-            def f(st, vz, q, th, d, y, yd):  # noqa: ANN001 - hot path
-                zv, zq, zth, zd, mvz, mq, md, w = st
-                vr = vz - w
-                grav = (G0 * cos(th0 + th) - cth0) if nonlinear else zth * th
-                dd = (dc - d) * tau_inv
-                if dd > rmax:
-                    dd = rmax
-                elif dd < -rmax:
-                    dd = -rmax
-                return (
-                    zv * vr + zq * q + grav + zd * d,
-                    mvz * vr + mq * q + md * d,
-                    q,
-                    dd,
-                    yd,
-                    wn2 * (q - y) - c2 * yd,
-                )
 
             k1 = f(stage[0], vz, q, th, d, y, yd)
             hh = 0.5 * h
