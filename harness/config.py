@@ -15,6 +15,8 @@ Sections (all optional but ``[run]``; defaults in brackets):
     [uncertainty] coefficient = factor, e.g. Z_theta = 1.5 (plant only)
     [sensors]     seed, q_bias, q_noise, theta_bias, theta_noise,
                   v_z_bias, v_z_noise
+    [can]         settings of the CAN backend (interface, mode, faults...),
+                  kept as given here and validated by :mod:`harness.canbus`
 
 Relative paths are taken from the config file's folder. Unknown keys, wrong
 types and bad values raise :class:`pysim.ConfigError` naming the file and key.
@@ -63,6 +65,7 @@ class RunConfig:
     wind: WindConfig = WindConfig()
     uncertainty: dict[str, float] = field(default_factory=dict)
     sensors: SensorConfig = SensorConfig()
+    can: dict[str, Any] = field(default_factory=dict)
 
     def with_(self, **changes: Any) -> RunConfig:
         from dataclasses import replace
@@ -127,7 +130,7 @@ def _path(base: Path | None, v: str) -> str:
 def parse_run_config(data: dict[str, Any], src: str = "<config>",
                      base: Path | None = None) -> RunConfig:
     """Build a :class:`RunConfig` from parsed TOML data (strict)."""
-    top_allowed = {"run", "vehicle", "tuning", "plant", "wind", "uncertainty", "sensors"}
+    top_allowed = {"run", "vehicle", "tuning", "plant", "wind", "uncertainty", "sensors", "can"}
     unknown = set(data) - top_allowed
     if unknown:
         raise ConfigError(f"{src}: unknown section(s) {', '.join(sorted(unknown))}")
@@ -136,7 +139,8 @@ def parse_run_config(data: dict[str, Any], src: str = "<config>",
         raise ConfigError(f"{src}: [run] controller is required (smc or gs)")
     controller = _str(f"{src}: run.controller", run["controller"], CONTROLLERS)
     arithmetic = _str(f"{src}: run.arithmetic", run.get("arithmetic", "float"), ARITHMETICS)
-    backend = _str(f"{src}: run.backend", run.get("backend", "ctypes"), ("ctypes", "reference"))
+    backend = _str(f"{src}: run.backend", run.get("backend", "ctypes"),
+                   ("ctypes", "reference", "can"))
     duration = _num(f"{src}: run.duration_s", run.get("duration_s", 120.0), positive=True)
     name = _str(f"{src}: run.name", run.get("name", Path(src).stem))
 
@@ -196,10 +200,14 @@ def parse_run_config(data: dict[str, Any], src: str = "<config>",
     sensors = SensorConfig(ch("q"), ch("theta"), ch("v_z"),
                            int(_num(f"{src}: sensors.seed", se.get("seed", 0), integer=True)))
 
+    can = data.get("can", {})
+    if not isinstance(can, dict):
+        raise ConfigError(f"{src}: [can] must be a table")
+
     return RunConfig(name=name, controller=controller, arithmetic=arithmetic, backend=backend,
                      duration_s=float(duration), vehicle_file=vfile, tuning_file=tfile,
                      tuning_overrides=overrides, substeps=substeps, plant=pcfg, wind=wind,
-                     uncertainty=uncertainty, sensors=sensors)
+                     uncertainty=uncertainty, sensors=sensors, can=dict(can))
 
 
 def load_run_config(path: str | Path) -> RunConfig:
