@@ -13,7 +13,10 @@ set(ALVAP_FLOAT_SOURCES
     src/alvap_gs.c)
 
 # Fixed-point autopilots (integer only; see include/alvap/alvap_fixed.h).
-set(ALVAP_FIXED_SOURCES)
+set(ALVAP_FIXED_SOURCES
+    src/alvap_fixed.c
+    src/alvap_smc_q.c
+    src/alvap_gs_q.c)
 
 add_library(alvap SHARED ${ALVAP_FLOAT_SOURCES} ${ALVAP_FIXED_SOURCES})
 target_include_directories(alvap PUBLIC

@@ -280,3 +280,97 @@ _EXTENSIONS: list = []
 # ---- fixed-point section (alvap_fixed.h, alvap_smc_q.h, alvap_gs_q.h) -----
 # Declarations of the fixed-point symbols and struct mirrors go below, and
 # register themselves in _EXTENSIONS so that load() declares and checks them.
+
+I32 = C.c_int32
+QTBL = I32 * TABLE_MAX
+(ID_INPUT_Q, ID_OUTPUT_Q, ID_SMC_Q_PARAMS, ID_SMC_Q, ID_GS_Q_PARAMS,
+ ID_GS_Q) = 16, 17, 18, 19, 20, 21
+
+
+class InputQ(C.Structure):
+    """alvap_input_q_t (formats in alvap_fixed.h)."""
+
+    _fields_ = [("t_s", I32), ("q_c", I32), ("qdot_c", I32), ("theta_c", I32),
+                ("q", I32), ("theta", I32), ("v_z", I32), ("invalid", U32)]
+
+
+class OutputQ(C.Structure):
+    """alvap_output_q_t."""
+
+    _fields_ = [("delta_c", I32), ("s", I32), ("e", I32), ("bl_fraction", I32),
+                ("integrator", I32), ("status", U32), ("sat_count", U32),
+                ("reject_count", U32), ("arith_count", U32), ("clip_count", U32)]
+
+
+class SmcQParams(C.Structure):
+    """alvap_smc_q_params_t."""
+
+    _fields_ = [("period", I32), ("k1", I32), ("k2", I32), ("rho", I32), ("eps", I32),
+                ("inv_eps", I32), ("delta_limit", I32), ("n_points", U32), ("t_s", QTBL),
+                ("inv_dt", QTBL), ("m_vz", QTBL), ("m_q", QTBL), ("m_delta", QTBL)]
+
+
+class SmcQ(C.Structure):
+    """alvap_smc_q_t."""
+
+    _fields_ = [("p", SmcQParams), ("integ", I32), ("last_delta", I32),
+                ("sat_count", U32), ("reject_count", U32), ("arith_count", U32),
+                ("clip_count", U32), ("initialised", U32)]
+
+
+class GsQParams(C.Structure):
+    """alvap_gs_q_params_t."""
+
+    _fields_ = [("period", I32), ("tc", I32), ("delta_limit", I32), ("n_points", U32),
+                ("t_s", QTBL), ("inv_dt", QTBL), ("kc", QTBL)]
+
+
+class GsQ(C.Structure):
+    """alvap_gs_q_t."""
+
+    _fields_ = [("p", GsQParams), ("integ", I32), ("last_delta", I32),
+                ("sat_count", U32), ("reject_count", U32), ("arith_count", U32),
+                ("clip_count", U32), ("initialised", U32)]
+
+
+class RecipQ(C.Structure):
+    """alvap_qrecip_t (returned by value)."""
+
+    _fields_ = [("mant", I32), ("shift", U32), ("neg", U32)]
+
+
+FIXED_MIRRORS: dict[int, type[C.Structure]] = {
+    ID_INPUT_Q: InputQ, ID_OUTPUT_Q: OutputQ, ID_SMC_Q_PARAMS: SmcQParams, ID_SMC_Q: SmcQ,
+    ID_GS_Q_PARAMS: GsQParams, ID_GS_Q: GsQ,
+}
+
+
+def _declare_fixed(lib: C.CDLL) -> None:
+    sig = {
+        "alvap_fixed_sizeof": (U32, [U32]),
+        "alvap_smc_q_init": (C.c_int32, [C.POINTER(SmcQ), C.POINTER(SmcQParams)]),
+        "alvap_smc_q_reset": (None, [C.POINTER(SmcQ)]),
+        "alvap_smc_q_step": (C.c_int32, [C.POINTER(SmcQ), C.POINTER(InputQ),
+                                         C.POINTER(OutputQ)]),
+        "alvap_smc_q_last_command": (I32, [C.POINTER(SmcQ)]),
+        "alvap_gs_q_init": (C.c_int32, [C.POINTER(GsQ), C.POINTER(GsQParams)]),
+        "alvap_gs_q_reset": (None, [C.POINTER(GsQ)]),
+        "alvap_gs_q_step": (C.c_int32, [C.POINTER(GsQ), C.POINTER(InputQ),
+                                        C.POINTER(OutputQ)]),
+        "alvap_gs_q_last_command": (I32, [C.POINTER(GsQ)]),
+        "alvap_q_recip": (RecipQ, [I32]),
+        "alvap_q_recip_seed": (I32, [U32]),
+    }
+    for name, (res, args) in sig.items():
+        fn = getattr(lib, name)
+        fn.restype = res
+        fn.argtypes = args
+    check_mirrors(lib, FIXED_MIRRORS)
+
+
+_EXTENSIONS.append(_declare_fixed)
+
+
+def check_status(where: str, rc: int) -> None:
+    """Raise :class:`FirmwareError` for a negative return code (fixed-point calls)."""
+    _check(where, rc)

@@ -1,5 +1,6 @@
 /* alvap_common.c - ABI size queries and version. */
 #include "alvap/alvap_common.h"
+#include "alvap/alvap_fixed.h"
 #include "alvap/alvap_gs.h"
 #include "alvap/alvap_smc.h"
 
@@ -26,7 +27,8 @@ uint32_t alvap_sizeof(uint32_t id)
         size = (uint32_t)sizeof(alvap_gs_t);
         break;
     default:
-        size = 0u;
+        /* ids 16.. belong to the fixed-point module */
+        size = (id >= 16u) ? alvap_fixed_sizeof(id) : 0u;
         break;
     }
     return size;

@@ -1,0 +1,155 @@
+/* alvap_gs_q.c - gain-scheduled PI pitch-rate autopilot, fixed point.
+ * Integer only; formats and rounding rules in alvap_fixed.h. */
+#include "alvap/alvap_gs_q.h"
+
+/* Marks an initialised instance ("ALVG"). */
+#define GS_Q_MAGIC 0x414C5647u
+
+/* The inputs GS reads. */
+#define GS_Q_INPUTS (ALVAP_QIN_T | ALVAP_QIN_Q_C | ALVAP_QIN_Q)
+
+static int32_t check_params(const alvap_gs_q_params_t *p)
+{
+    int32_t rc = ALVAP_OK;
+    if (p->period <= 0) {
+        rc = ALVAP_ERR_PERIOD;
+    } else if ((p->tc < 0) || (p->delta_limit <= 0)) {
+        rc = ALVAP_ERR_PARAM;
+    } else {
+        rc = alvap_qtable_check_time(p->t_s, p->inv_dt, p->n_points);
+        for (uint32_t k = 0u; (k < ALVAP_TABLE_MAX) && (k < p->n_points) &&
+                              (rc == ALVAP_OK);
+             k++) {
+            if ((p->kc[k] == 0) || ((p->kc[k] > 0) != (p->kc[0] > 0))) {
+                rc = ALVAP_ERR_CONTROL_SIGN;
+            }
+        }
+    }
+    return rc;
+}
+
+int32_t alvap_gs_q_init(alvap_gs_q_t *ctl, const alvap_gs_q_params_t *params)
+{
+    int32_t rc = ALVAP_OK;
+    if ((ctl == NULL) || (params == NULL)) {
+        rc = ALVAP_ERR_NULL;
+    } else {
+        rc = check_params(params);
+        if (rc == ALVAP_OK) {
+            ctl->p = *params;
+            ctl->initialised = GS_Q_MAGIC;
+            alvap_gs_q_reset(ctl);
+        }
+    }
+    return rc;
+}
+
+void alvap_gs_q_reset(alvap_gs_q_t *ctl)
+{
+    if (ctl != NULL) {
+        ctl->integ = 0;
+        ctl->last_delta = 0;
+        ctl->sat_count = 0u;
+        ctl->reject_count = 0u;
+        ctl->arith_count = 0u;
+        ctl->clip_count = 0u;
+    }
+}
+
+/* eq. (A.1): delta = Kc (Tc e_q + I); u in Q4.27, Kc u Q8.54 -> Q0.31. */
+static int64_t gs_law(const alvap_gs_q_params_t *p, int32_t kc, int32_t e_q,
+                      int32_t integ, uint32_t *events)
+{
+    const int32_t u = alvap_q_sat(alvap_q_mulr(p->tc, e_q, 28u) +
+                                      alvap_q_rshr((int64_t)integ, 2u),
+                                  ALVAP_Q_MAX, events);
+    return alvap_q_mulr(kc, u, 23u);
+}
+
+static int64_t abs64(int64_t x)
+{
+    return (x < 0) ? -x : x;
+}
+
+int32_t alvap_gs_q_step(alvap_gs_q_t *ctl, const alvap_input_q_t *in,
+                        alvap_output_q_t *out)
+{
+    int32_t rc = ALVAP_OK;
+    if ((ctl == NULL) || (in == NULL) || (out == NULL)) {
+        rc = ALVAP_ERR_NULL;
+    } else if (ctl->initialised != GS_Q_MAGIC) {
+        rc = ALVAP_ERR_NOT_INIT;
+    } else {
+        const alvap_gs_q_params_t *p = &ctl->p;
+        uint32_t status = 0u;
+        int32_t e_q = 0;
+        int32_t delta = ctl->last_delta;
+
+        if ((in->invalid & GS_Q_INPUTS) != 0u) {
+            status |= ALVAP_STATUS_INPUT_REJECTED;
+            ctl->reject_count++;
+        } else {
+            uint32_t clips = 0u;
+            uint32_t events = 0u;
+            uint32_t law_events = 0u;
+            uint32_t cmd_sat = 0u;
+            const int32_t t = alvap_q_sat(in->t_s, ALVAP_FS_TIME, &clips);
+            const int32_t q_c = alvap_q_sat(in->q_c, ALVAP_FS_RATE, &clips);
+            const int32_t q = alvap_q_sat(in->q, ALVAP_FS_RATE, &clips);
+            const alvap_qtable_pos_t pos =
+                alvap_qtable_locate(p->t_s, p->inv_dt, p->n_points, t);
+            const int32_t kc = alvap_qtable_value(p->kc, pos);
+            int32_t integ = 0;
+            int64_t raw = 0;
+            if (pos.clamped != 0u) {
+                status |= ALVAP_STATUS_TIME_CLAMPED;
+            }
+            /* Q2.29 - Q2.29 -> Q3.28; |.| <= 2 FS, never saturates. */
+            e_q = alvap_q_sat(alvap_q_rshr((int64_t)q_c - (int64_t)q, 1u),
+                              ALVAP_Q_MAX, &events);
+            /* I + T e_q: Q0.31 x Q3.28 = Q3.59 -> Q2.29 */
+            integ = alvap_q_sat((int64_t)ctl->integ + alvap_q_mulr(p->period, e_q, 30u),
+                                ALVAP_Q_MAX, &events);
+            raw = gs_law(p, kc, e_q, integ, &law_events);
+            if ((abs64(raw) > (int64_t)p->delta_limit) &&
+                (abs64((int64_t)integ) > abs64((int64_t)ctl->integ))) {
+                integ = ctl->integ;
+                status |= ALVAP_STATUS_INTEGRATOR_HELD;
+                law_events = 0u;
+                raw = gs_law(p, kc, e_q, integ, &law_events);
+            }
+            events += law_events;
+            ctl->integ = integ;
+            delta = alvap_q_sat(raw, p->delta_limit, &cmd_sat);
+            if (cmd_sat != 0u) {
+                status |= ALVAP_STATUS_SATURATED;
+                ctl->sat_count++;
+            }
+            if (events != 0u) {
+                status |= ALVAP_STATUS_ARITH_SATURATED;
+                ctl->arith_count += events;
+            }
+            if (clips != 0u) {
+                status |= ALVAP_STATUS_INPUT_CLIPPED;
+                ctl->clip_count += clips;
+            }
+            ctl->last_delta = delta;
+        }
+        out->delta_c = delta;
+        out->s = 0;
+        out->e = e_q;
+        out->bl_fraction = 0;
+        out->integrator = ctl->integ;
+        out->status = status;
+        out->sat_count = ctl->sat_count;
+        out->reject_count = ctl->reject_count;
+        out->arith_count = ctl->arith_count;
+        out->clip_count = ctl->clip_count;
+    }
+    return rc;
+}
+
+int32_t alvap_gs_q_last_command(const alvap_gs_q_t *ctl)
+{
+    return (ctl != NULL) ? ctl->last_delta : 0;
+}

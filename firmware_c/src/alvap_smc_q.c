@@ -1,0 +1,225 @@
+/* alvap_smc_q.c - integral sliding-mode pitch autopilot, fixed point.
+ * Integer only; formats and rounding rules in alvap_fixed.h. */
+#include "alvap/alvap_smc_q.h"
+
+/* Marks an initialised instance ("ALVQ"). */
+#define SMC_Q_MAGIC 0x414C5651u
+
+/* Every input the SMC reads. */
+#define SMC_Q_INPUTS 0x7Fu
+
+static int32_t check_params(const alvap_smc_q_params_t *p)
+{
+    int32_t rc = ALVAP_OK;
+    if (p->period <= 0) {
+        rc = ALVAP_ERR_PERIOD;
+    } else if ((p->k1 < 0) || (p->k2 < 0) || (p->rho <= 0) || (p->eps <= 0) ||
+               (p->inv_eps <= 0) || (p->delta_limit <= 0)) {
+        rc = ALVAP_ERR_PARAM;
+    } else {
+        /* eps (Q4.27) x 1/eps (Q10.21) = Q14.48; must be 1 within 2^-12. */
+        const int64_t one = (int64_t)1 << (ALVAP_Q_GAIN_FRAC + ALVAP_Q_INV_EPS_FRAC);
+        const int64_t err = ((int64_t)p->eps * (int64_t)p->inv_eps) - one;
+        if ((err > (one >> 12)) || (err < -(one >> 12))) {
+            rc = ALVAP_ERR_PARAM;
+        } else {
+            rc = alvap_qtable_check_time(p->t_s, p->inv_dt, p->n_points);
+        }
+        for (uint32_t k = 0u; (k < ALVAP_TABLE_MAX) && (k < p->n_points) &&
+                              (rc == ALVAP_OK);
+             k++) {
+            const int32_t m = p->m_delta[k];
+            if ((m == 0) || ((m > 0) != (p->m_delta[0] > 0))) {
+                /* Interpolating same-sign points never crosses zero. */
+                rc = ALVAP_ERR_CONTROL_SIGN;
+            } else if ((m < ALVAP_MDELTA_MIN) && (m > -ALVAP_MDELTA_MIN)) {
+                rc = ALVAP_ERR_TABLE_VALUE;
+            } else {
+                /* entry accepted */
+            }
+        }
+    }
+    return rc;
+}
+
+int32_t alvap_smc_q_init(alvap_smc_q_t *ctl, const alvap_smc_q_params_t *params)
+{
+    int32_t rc = ALVAP_OK;
+    if ((ctl == NULL) || (params == NULL)) {
+        rc = ALVAP_ERR_NULL;
+    } else {
+        rc = check_params(params);
+        if (rc == ALVAP_OK) {
+            ctl->p = *params;
+            ctl->initialised = SMC_Q_MAGIC;
+            alvap_smc_q_reset(ctl);
+        }
+    }
+    return rc;
+}
+
+void alvap_smc_q_reset(alvap_smc_q_t *ctl)
+{
+    if (ctl != NULL) {
+        ctl->integ = 0;
+        ctl->last_delta = 0;
+        ctl->sat_count = 0u;
+        ctl->reject_count = 0u;
+        ctl->arith_count = 0u;
+        ctl->clip_count = 0u;
+    }
+}
+
+/* Everything of eq. (17)/(21) that depends on the integrator. */
+typedef struct {
+    int32_t s;
+    int32_t blf;
+    int64_t raw;
+} smc_law_t;
+
+static smc_law_t smc_law(const alvap_smc_q_params_t *p, int32_t integ,
+                         int32_t e, int32_t de, int32_t qdot_c, int32_t q,
+                         int32_t v_z, int32_t m_vz, int32_t m_q,
+                         alvap_qrecip_t r, uint32_t *events)
+{
+    smc_law_t L;
+    const int32_t one = (int32_t)1 << ALVAP_Q_BLF_FRAC;
+    int64_t acc = 0;
+    int64_t b = 0;
+    int32_t num = 0;
+    /* eq. (17): s = de + K1 e + K2 int e, summed in Q4.27 */
+    acc = alvap_q_rshr((int64_t)de, 1u) + alvap_q_mulr(p->k1, e, 27u) +
+          alvap_q_mulr(p->k2, integ, 29u);
+    L.s = alvap_q_sat(acc, ALVAP_Q_MAX, events);
+    /* sat(s/eps) = clip(s (1/eps), -1, 1): Q4.27 x Q10.21 = Q14.48 -> Q1.30.
+     * This clip is the law's boundary layer, not an overflow: not counted. */
+    b = alvap_q_mulr(L.s, p->inv_eps, 18u);
+    if (b > (int64_t)one) {
+        b = (int64_t)one;
+    } else if (b < -(int64_t)one) {
+        b = -(int64_t)one;
+    } else {
+        /* linear zone */
+    }
+    L.blf = (int32_t)b;
+    /* eq. (21) numerator in Q5.26: qdot_c + K1 de + K2 e - M_VZ v_z - M_q q
+     * + rho sat(s/eps) */
+    acc = alvap_q_rshr((int64_t)qdot_c, 2u) + alvap_q_mulr(p->k1, de, 29u) +
+          alvap_q_mulr(p->k2, e, 28u) - alvap_q_mulr(m_vz, v_z, 26u) -
+          alvap_q_mulr(m_q, q, 31u) + alvap_q_mulr(p->rho, L.blf, 31u);
+    num = alvap_q_sat(acc, ALVAP_Q_MAX, events);
+    /* eq. (21) / M_delta: N (Q5.26) x mant (Q1.30) x 2^(k-5) -> Q0.31 needs
+     * >> (30 - k); k <= 9 for |M_delta| >= 1/16, |N mant| < 2^61. */
+    L.raw = alvap_q_rshr((int64_t)num * (int64_t)r.mant, 30u - r.shift);
+    if (r.neg != 0u) {
+        L.raw = -L.raw;
+    }
+    return L;
+}
+
+static int64_t abs64(int64_t x)
+{
+    return (x < 0) ? -x : x;
+}
+
+int32_t alvap_smc_q_step(alvap_smc_q_t *ctl, const alvap_input_q_t *in,
+                         alvap_output_q_t *out)
+{
+    int32_t rc = ALVAP_OK;
+    if ((ctl == NULL) || (in == NULL) || (out == NULL)) {
+        rc = ALVAP_ERR_NULL;
+    } else if (ctl->initialised != SMC_Q_MAGIC) {
+        rc = ALVAP_ERR_NOT_INIT;
+    } else {
+        const alvap_smc_q_params_t *p = &ctl->p;
+        uint32_t status = 0u;
+        int32_t s = 0;
+        int32_t e = 0;
+        int32_t blf = 0;
+        int32_t delta = ctl->last_delta;
+
+        if ((in->invalid & SMC_Q_INPUTS) != 0u) {
+            status |= ALVAP_STATUS_INPUT_REJECTED;
+            ctl->reject_count++;
+        } else {
+            uint32_t clips = 0u;
+            uint32_t events = 0u;
+            uint32_t law_events = 0u;
+            uint32_t cmd_sat = 0u;
+            /* Full-scale clip of every input the law reads. */
+            const int32_t t = alvap_q_sat(in->t_s, ALVAP_FS_TIME, &clips);
+            const int32_t q_c = alvap_q_sat(in->q_c, ALVAP_FS_RATE, &clips);
+            const int32_t qdot_c = alvap_q_sat(in->qdot_c, ALVAP_FS_ACC, &clips);
+            const int32_t theta_c = alvap_q_sat(in->theta_c, ALVAP_FS_ANGLE, &clips);
+            const int32_t q = alvap_q_sat(in->q, ALVAP_FS_RATE, &clips);
+            const int32_t theta = alvap_q_sat(in->theta, ALVAP_FS_ANGLE, &clips);
+            const int32_t v_z = alvap_q_sat(in->v_z, ALVAP_FS_VZ, &clips);
+            const alvap_qtable_pos_t pos =
+                alvap_qtable_locate(p->t_s, p->inv_dt, p->n_points, t);
+            const int32_t m_vz = alvap_qtable_value(p->m_vz, pos);
+            const int32_t m_q = alvap_qtable_value(p->m_q, pos);
+            const alvap_qrecip_t r = alvap_q_recip(alvap_qtable_value(p->m_delta, pos));
+            int32_t de = 0;
+            int32_t integ = 0;
+            smc_law_t L;
+            if (pos.clamped != 0u) {
+                status |= ALVAP_STATUS_TIME_CLAMPED;
+            }
+            /* Differences of clipped inputs: |.| <= 2 FS, never saturate. */
+            e = alvap_q_sat(alvap_q_rshr((int64_t)theta_c - (int64_t)theta, 1u),
+                            ALVAP_Q_MAX, &events);
+            de = alvap_q_sat(alvap_q_rshr((int64_t)q_c - (int64_t)q, 1u),
+                             ALVAP_Q_MAX, &events);
+            /* I + T e: Q0.31 x Q4.27 = Q4.58 -> Q2.29 */
+            integ = alvap_q_sat((int64_t)ctl->integ + alvap_q_mulr(p->period, e, 29u),
+                                ALVAP_Q_MAX, &events);
+            L = smc_law(p, integ, e, de, qdot_c, q, v_z, m_vz, m_q, r, &law_events);
+            if ((abs64(L.raw) > (int64_t)p->delta_limit) &&
+                (abs64((int64_t)integ) > abs64((int64_t)ctl->integ))) {
+                /* Anti-windup: undo the step that grows |I| while saturated;
+                 * only the committed pass's events are counted. */
+                integ = ctl->integ;
+                status |= ALVAP_STATUS_INTEGRATOR_HELD;
+                law_events = 0u;
+                L = smc_law(p, integ, e, de, qdot_c, q, v_z, m_vz, m_q, r, &law_events);
+            }
+            events += law_events;
+            ctl->integ = integ;
+            s = L.s;
+            blf = L.blf;
+            delta = alvap_q_sat(L.raw, p->delta_limit, &cmd_sat);
+            if (cmd_sat != 0u) {
+                status |= ALVAP_STATUS_SATURATED;
+                ctl->sat_count++;
+            }
+            if ((s < p->eps) && (s > -p->eps)) {
+                status |= ALVAP_STATUS_IN_BOUNDARY_LAYER;
+            }
+            if (events != 0u) {
+                status |= ALVAP_STATUS_ARITH_SATURATED;
+                ctl->arith_count += events;
+            }
+            if (clips != 0u) {
+                status |= ALVAP_STATUS_INPUT_CLIPPED;
+                ctl->clip_count += clips;
+            }
+            ctl->last_delta = delta;
+        }
+        out->delta_c = delta;
+        out->s = s;
+        out->e = e;
+        out->bl_fraction = blf;
+        out->integrator = ctl->integ;
+        out->status = status;
+        out->sat_count = ctl->sat_count;
+        out->reject_count = ctl->reject_count;
+        out->arith_count = ctl->arith_count;
+        out->clip_count = ctl->clip_count;
+    }
+    return rc;
+}
+
+int32_t alvap_smc_q_last_command(const alvap_smc_q_t *ctl)
+{
+    return (ctl != NULL) ? ctl->last_delta : 0;
+}

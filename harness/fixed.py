@@ -1,0 +1,394 @@
+"""Fixed-point build: off-board float->Q conversion and the ctypes backends.
+
+The Q formats below mirror ``firmware_c/include/alvap/alvap_fixed.h`` (one
+format per signal, parameter and table entry; a test checks both lists
+agree). Parameters and tables are converted here, at parameter-build time,
+with range checks: a value that does not fit its format raises
+:class:`FixedPointRangeError` naming the value and the format. The firmware
+itself never sees a float.
+
+Inputs are converted SI -> Q by rounding to nearest and saturating at the
+int32 range (what a sensor driver does); a non-finite value sets its bit in
+``invalid`` (the controller then holds its last command). Values between the
+documented full scale and the int32 range are clipped by the firmware, which
+raises ``ALVAP_STATUS_INPUT_CLIPPED``.
+
+Registers the runner backends ``("ctypes", "fixed")`` for SMC and GS.
+"""
+
+from __future__ import annotations
+
+import ctypes as C
+import math
+from dataclasses import dataclass
+from typing import Sequence
+
+import numpy as np
+
+from harness.backend import ControllerBackend, ControllerInput, ControllerOutput
+from harness.config import RunConfig
+from harness.params import GsTables, SmcTables, Tuning, gs_tables, smc_tables
+from pysim.errors import ConfigError
+from pysim.vehicle import Vehicle
+
+INT32_MAX = 2**31 - 1
+INT32_MIN = -(2**31)
+TABLE_MAX = 64
+
+
+class FixedPointRangeError(ConfigError):
+    """A parameter or table entry does not fit its Q format."""
+
+
+@dataclass(frozen=True)
+class QFormat:
+    """A signed int32 Q format: value = raw / 2**frac."""
+
+    name: str
+    frac: int
+    unit: str
+    description: str
+    full_scale: float | None = None  # input clip level (SI), inputs only
+
+    @property
+    def int_bits(self) -> int:
+        return 31 - self.frac
+
+    @property
+    def label(self) -> str:
+        return f"Q{self.int_bits}.{self.frac}"
+
+    @property
+    def range(self) -> float:
+        """|x| must stay below this (SI)."""
+        return float(2 ** self.int_bits)
+
+    @property
+    def resolution(self) -> float:
+        return 2.0 ** -self.frac
+
+    @property
+    def fs_raw(self) -> int:
+        assert self.full_scale is not None
+        return int(round(self.full_scale * 2 ** self.frac))
+
+
+#: Every format of alvap_fixed.h: key = the header's ALVAP_Q_<KEY>_FRAC.
+FORMATS: dict[str, QFormat] = {f.name: f for f in (
+    QFormat("TIME", 22, "s", "flight time t_s, table times", 256.0),
+    QFormat("RATE", 29, "rad/s", "q_c, measured q (gyro)", 2.0),
+    QFormat("ACC", 28, "rad/s^2", "qdot_c", 4.0),
+    QFormat("ANGLE", 28, "rad", "theta_c, measured theta", 4.0),
+    QFormat("VZ", 21, "m/s", "measured v_z", 512.0),
+    QFormat("E", 27, "rad", "SMC e = theta_c - theta"),
+    QFormat("DE", 28, "rad/s", "q_c - q (SMC de, GS e_q)"),
+    QFormat("INTEG", 29, "rad s | rad", "integrators (SMC int e, GS int e_q)"),
+    QFormat("S", 27, "rad/s", "SMC sliding variable s"),
+    QFormat("BLF", 30, "-", "SMC sat(s/eps)"),
+    QFormat("NUM", 26, "rad/s^2", "SMC numerator of eq. (21)"),
+    QFormat("U", 27, "rad", "GS Tc e_q + int e_q"),
+    QFormat("CMD", 31, "rad", "delta_c, delta_limit"),
+    QFormat("FRAC", 30, "-", "table interpolation fraction"),
+    QFormat("PERIOD", 31, "s", "sample period T"),
+    QFormat("GAIN", 27, "various", "K1 1/s, K2 1/s^2, rho rad/s^2, eps rad/s, Tc s, Kc 1/s"),
+    QFormat("INV_EPS", 21, "s/rad", "1/eps"),
+    QFormat("INV_DT", 24, "1/s", "1/(t_i+1 - t_i)"),
+    QFormat("MVZ", 31, "1/(m s)", "M_VZ table"),
+    QFormat("MQ", 28, "1/s", "M_q table"),
+    QFormat("MDELTA", 25, "1/s^2", "M_delta table (|M_delta| >= 1/16)"),
+    QFormat("RECIP", 30, "-", "mantissa of 1/M_delta"),
+)}
+
+#: Bits of alvap_input_q_t.invalid, in input order.
+INPUT_FIELDS = ("t_s", "q_c", "qdot_c", "theta_c", "q", "theta", "v_z")
+INPUT_FORMATS = ("TIME", "RATE", "ACC", "ANGLE", "RATE", "ANGLE", "VZ")
+INVALID_BIT = {name: 1 << k for k, name in enumerate(INPUT_FIELDS)}
+MDELTA_MIN_RAW = 1 << (25 - 4)
+
+
+def fmt(name: str) -> QFormat:
+    return FORMATS[name]
+
+
+def to_q(x: float, f: QFormat | str, what: str, *, positive: bool = False,
+         nonnegative: bool = False) -> int:
+    """Round x to format f; raise :class:`FixedPointRangeError` if it does not fit."""
+    q = FORMATS[f] if isinstance(f, str) else f
+    if not math.isfinite(x):
+        raise FixedPointRangeError(f"{what} = {x!r} is not finite")
+    raw = math.floor(x * 2.0 ** q.frac + 0.5)
+    if not INT32_MIN < raw <= INT32_MAX:
+        raise FixedPointRangeError(
+            f"{what} = {x:g} {q.unit} does not fit {q.label} (|x| < {q.range:g} {q.unit}); "
+            "change the value or the format in alvap_fixed.h")
+    if positive and raw <= 0:
+        raise FixedPointRangeError(f"{what} = {x:g} {q.unit} must be > 0 and at least one "
+                                   f"LSB of {q.label} ({q.resolution:.3g} {q.unit})")
+    if nonnegative and raw < 0:
+        raise FixedPointRangeError(f"{what} = {x:g} {q.unit} must be >= 0")
+    return int(raw)
+
+
+def from_q(raw: int | np.ndarray, f: QFormat | str) -> float | np.ndarray:
+    q = FORMATS[f] if isinstance(f, str) else f
+    return raw / 2.0 ** q.frac
+
+
+def _sat_int32(v: int) -> int:
+    return max(INT32_MIN, min(INT32_MAX, v))
+
+
+def input_to_q(inp: ControllerInput) -> tuple[tuple[int, ...], int]:
+    """SI inputs -> (raw Q values in INPUT_FIELDS order, invalid mask).
+
+    Round to nearest, saturate at the int32 range; non-finite -> 0 and its
+    invalid bit set.
+    """
+    vals: list[int] = []
+    invalid = 0
+    for name, fname in zip(INPUT_FIELDS, INPUT_FORMATS):
+        x = float(getattr(inp, name))
+        if not math.isfinite(x):
+            vals.append(0)
+            invalid |= INVALID_BIT[name]
+            continue
+        scaled = x * 2.0 ** FORMATS[fname].frac
+        if scaled >= 2.0 ** 31:
+            vals.append(INT32_MAX)
+        elif scaled <= -(2.0 ** 31):
+            vals.append(INT32_MIN)
+        else:
+            vals.append(_sat_int32(math.floor(scaled + 0.5)))
+    return tuple(vals), invalid
+
+
+@dataclass(frozen=True)
+class OutputQ:
+    """Raw outputs of one fixed-point step (alvap_output_q_t)."""
+
+    delta_c: int
+    s: int
+    e: int
+    bl_fraction: int
+    integrator: int
+    status: int
+    sat_count: int
+    reject_count: int
+    arith_count: int
+    clip_count: int
+
+
+def output_to_si(o: OutputQ, controller: str) -> ControllerOutput:
+    """Raw Q outputs -> the SI :class:`ControllerOutput` of the runner."""
+    e_fmt = "E" if controller == "smc" else "DE"
+    return ControllerOutput(o.delta_c / 2.0 ** 31, o.s / 2.0 ** 27,
+                            o.e / 2.0 ** FORMATS[e_fmt].frac, o.bl_fraction / 2.0 ** 30,
+                            o.integrator / 2.0 ** 29, o.status, o.sat_count, o.reject_count)
+
+
+# ---- parameters ---------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class SmcQValues:
+    """Integer parameters of the fixed SMC (alvap_smc_q_params_t)."""
+
+    period: int
+    k1: int
+    k2: int
+    rho: int
+    eps: int
+    inv_eps: int
+    delta_limit: int
+    t_s: tuple[int, ...]
+    inv_dt: tuple[int, ...]
+    m_vz: tuple[int, ...]
+    m_q: tuple[int, ...]
+    m_delta: tuple[int, ...]
+
+
+@dataclass(frozen=True)
+class GsQValues:
+    """Integer parameters of the fixed GS autopilot (alvap_gs_q_params_t)."""
+
+    period: int
+    tc: int
+    delta_limit: int
+    t_s: tuple[int, ...]
+    inv_dt: tuple[int, ...]
+    kc: tuple[int, ...]
+
+
+def _common(tuning: Tuning, t_s: Sequence[float]) -> tuple[int, int, tuple[int, ...],
+                                                          tuple[int, ...]]:
+    if not 50.0 <= tuning.rate_hz <= 1000.0:
+        raise FixedPointRangeError(f"rate_hz = {tuning.rate_hz:g} outside 50..1000 Hz")
+    period = to_q(tuning.period_s, "PERIOD", "controller period_s", positive=True)
+    limit = to_q(tuning.delta_limit_rad, "CMD", "controller delta_limit", positive=True)
+    n = len(t_s)
+    if not 2 <= n <= TABLE_MAX:
+        raise FixedPointRangeError(f"table has {n} points; the firmware takes 2..{TABLE_MAX}")
+    tq = tuple(to_q(float(v), "TIME", f"table t_s[{k}]") for k, v in enumerate(t_s))
+    inv: list[int] = []
+    one = 1 << (FORMATS["TIME"].frac + FORMATS["INV_DT"].frac)
+    for k in range(n - 1):
+        dt = tq[k + 1] - tq[k]
+        if dt <= 0:
+            raise FixedPointRangeError(f"table t_s[{k + 1}] = {t_s[k + 1]:g} s not after "
+                                       f"t_s[{k}] = {t_s[k]:g} s (in Q9.22)")
+        r = (one + dt // 2) // dt  # round(2^46 / dt), integer
+        if r > INT32_MAX:
+            raise FixedPointRangeError(
+                f"table segment t_s[{k}]..t_s[{k + 1}] is {dt / 2**22:g} s long; 1/dt does "
+                f"not fit Q7.24 (segments must be >= 1/128 s)")
+        inv.append(r)
+    inv.append(0)
+    return period, limit, tq, tuple(inv)
+
+
+def _column(values: Sequence[float], f: str, what: str) -> tuple[int, ...]:
+    return tuple(to_q(float(v), f, f"{what}[{k}]") for k, v in enumerate(values))
+
+
+def smc_q_values(tuning: Tuning, tables: SmcTables) -> SmcQValues:
+    """Convert the SMC tuning and model table to the firmware's Q formats."""
+    period, limit, tq, inv = _common(tuning, tables.t_s)
+    s = tuning.smc
+    eps = to_q(s.eps, "GAIN", "smc.eps", positive=True)
+    inv_eps = to_q(1.0 / s.eps, "INV_EPS", "smc 1/eps", positive=True)
+    mdelta = _column(tables.m_delta, "MDELTA", "smc table M_delta")
+    for k, m in enumerate(mdelta):
+        if abs(m) < MDELTA_MIN_RAW:
+            raise FixedPointRangeError(
+                f"smc table M_delta[{k}] = {tables.m_delta[k]:g} 1/s^2: |M_delta| must be "
+                ">= 1/16 (format Q6.25 and reciprocal range)")
+    return SmcQValues(
+        period=period, k1=to_q(s.k1, "GAIN", "smc.k1", nonnegative=True),
+        k2=to_q(s.k2, "GAIN", "smc.k2", nonnegative=True),
+        rho=to_q(s.rho, "GAIN", "smc.rho", positive=True), eps=eps, inv_eps=inv_eps,
+        delta_limit=limit, t_s=tq, inv_dt=inv,
+        m_vz=_column(tables.m_vz, "MVZ", "smc table M_VZ"),
+        m_q=_column(tables.m_q, "MQ", "smc table M_q"), m_delta=mdelta)
+
+
+def gs_q_values(tuning: Tuning, tables: GsTables) -> GsQValues:
+    """Convert the GS tuning and Kc schedule to the firmware's Q formats."""
+    period, limit, tq, inv = _common(tuning, tables.t_s)
+    return GsQValues(period=period, tc=to_q(tuning.gs.tc_s, "GAIN", "gs.tc_s", nonnegative=True),
+                     delta_limit=limit, t_s=tq, inv_dt=inv,
+                     kc=_column(tables.kc, "GAIN", "gs table Kc"))
+
+
+def _fill(dst: C.Array, values: Sequence[int]) -> None:
+    for k, v in enumerate(values):
+        dst[k] = int(v)
+
+
+def smc_q_struct(v: SmcQValues):  # noqa: ANN201 - ctypes struct
+    """The C parameter struct (clib.SmcQParams) of SmcQValues."""
+    from harness import clib
+
+    p = clib.SmcQParams(period=v.period, k1=v.k1, k2=v.k2, rho=v.rho, eps=v.eps,
+                        inv_eps=v.inv_eps, delta_limit=v.delta_limit, n_points=len(v.t_s))
+    for name in ("t_s", "inv_dt", "m_vz", "m_q", "m_delta"):
+        _fill(getattr(p, name), getattr(v, name))
+    return p
+
+
+def gs_q_struct(v: GsQValues):  # noqa: ANN201 - ctypes struct
+    """The C parameter struct (clib.GsQParams) of GsQValues."""
+    from harness import clib
+
+    p = clib.GsQParams(period=v.period, tc=v.tc, delta_limit=v.delta_limit,
+                       n_points=len(v.t_s))
+    for name in ("t_s", "inv_dt", "kc"):
+        _fill(getattr(p, name), getattr(v, name))
+    return p
+
+
+# ---- ctypes backends -----------------------------------------------------
+
+
+class _FixedController:
+    """Common shape of the fixed SMC and GS ctypes backends."""
+
+    _prefix = ""
+    controller = ""
+    name = ""
+
+    def __init__(self, params: C.Structure, lib: C.CDLL | None = None) -> None:
+        from harness import clib
+
+        self._clib = clib
+        self._lib = lib or clib.load()
+        self._state = (clib.SmcQ if self.controller == "smc" else clib.GsQ)()
+        self._in = clib.InputQ()
+        self._out = clib.OutputQ()
+        self._reset = getattr(self._lib, f"alvap_{self._prefix}_reset")
+        self._step = getattr(self._lib, f"alvap_{self._prefix}_step")
+        init = getattr(self._lib, f"alvap_{self._prefix}_init")
+        clib.check_status(f"alvap_{self._prefix}_init", init(C.byref(self._state), C.byref(params)))
+        self._pin, self._pout = C.byref(self._in), C.byref(self._out)
+        self._pstate = C.byref(self._state)
+        self.last_q: OutputQ | None = None
+
+    def reset(self) -> None:
+        self._reset(self._pstate)
+        self.last_q = None
+
+    def step_q(self, vals: Sequence[int], invalid: int = 0) -> OutputQ:
+        """One step on raw Q inputs (INPUT_FIELDS order)."""
+        i = self._in
+        (i.t_s, i.q_c, i.qdot_c, i.theta_c, i.q, i.theta, i.v_z) = (int(v) for v in vals)
+        i.invalid = invalid
+        self._clib.check_status(f"alvap_{self._prefix}_step",
+                                self._step(self._pstate, self._pin, self._pout))
+        o = self._out
+        self.last_q = OutputQ(o.delta_c, o.s, o.e, o.bl_fraction, o.integrator, o.status,
+                              o.sat_count, o.reject_count, o.arith_count, o.clip_count)
+        return self.last_q
+
+    def step(self, inp: ControllerInput) -> ControllerOutput:
+        vals, invalid = input_to_q(inp)
+        return output_to_si(self.step_q(vals, invalid), self.controller)
+
+    def close(self) -> None:
+        pass
+
+
+class SmcFixed(_FixedController):
+    """The C fixed-point SMC through ctypes."""
+
+    _prefix = "smc_q"
+    controller = "smc"
+    name = "smc-fixed-ctypes"
+
+
+class GsFixed(_FixedController):
+    """The C fixed-point GS autopilot through ctypes."""
+
+    _prefix = "gs_q"
+    controller = "gs"
+    name = "gs-fixed-ctypes"
+
+
+def make_fixed(controller: str, tuning: Tuning, vehicle: Vehicle) -> SmcFixed | GsFixed:
+    """A fixed-point ctypes backend on the nominal vehicle's tables."""
+    if controller == "smc":
+        return SmcFixed(smc_q_struct(smc_q_values(tuning, smc_tables(vehicle))))
+    if controller == "gs":
+        return GsFixed(gs_q_struct(gs_q_values(tuning, gs_tables(vehicle, tuning))))
+    raise ConfigError(f"unknown controller {controller!r} (smc or gs)")
+
+
+def _ctypes_fixed(cfg: RunConfig, tuning: Tuning, vehicle: Vehicle) -> ControllerBackend:
+    return make_fixed(cfg.controller, tuning, vehicle)
+
+
+def _register() -> None:
+    from harness.runner import register_backend
+
+    register_backend("ctypes", "fixed", _ctypes_fixed)
+
+
+_register()

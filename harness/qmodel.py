@@ -1,0 +1,282 @@
+"""Python model of the fixed-point autopilots' integer arithmetic.
+
+Written from the documented formats and rules (alvap_fixed.h,
+docs/fixed_point.md), not from the C code and never calling it: every shift
+is derived here from the Q formats of the operands and of the result
+(``shift = frac(a) + frac(b) - frac(result)``), products are exact Python
+integers, rescaling rounds to nearest (add half an LSB, floor), every
+narrowing saturates symmetrically to +-(2^31 - 1) and counts the event.
+Tests require this model and the C build to agree bit for bit.
+"""
+
+from __future__ import annotations
+
+from typing import Sequence
+
+from harness.backend import (
+    STATUS_ARITH_SATURATED,
+    STATUS_IN_BOUNDARY_LAYER,
+    STATUS_INPUT_CLIPPED,
+    STATUS_INPUT_REJECTED,
+    STATUS_INTEGRATOR_HELD,
+    STATUS_SATURATED,
+    STATUS_TIME_CLAMPED,
+    ControllerInput,
+    ControllerOutput,
+)
+from harness.fixed import (
+    FORMATS,
+    INPUT_FIELDS,
+    INPUT_FORMATS,
+    GsQValues,
+    OutputQ,
+    SmcQValues,
+    input_to_q,
+    output_to_si,
+)
+
+QMAX = 2**31 - 1
+F = {k: v.frac for k, v in FORMATS.items()}
+FS = {k: v.fs_raw for k, v in FORMATS.items() if v.full_scale is not None}
+
+
+def rshr(x: int, sh: int) -> int:
+    """Round to nearest: floor((x + 2^(sh-1)) / 2^sh)."""
+    return (x + (1 << (sh - 1))) >> sh
+
+
+def rescale(x: int, frm: int, to: int) -> int:
+    """x in Q.frm -> Q.to (to <= frm rounds; to > frm is exact)."""
+    return rshr(x, frm - to) if frm > to else x << (to - frm)
+
+
+def mul(a: int, fa: int, b: int, fb: int, to: int) -> int:
+    """a (Q.fa) times b (Q.fb) in Q.to, rounded."""
+    return rescale(a * b, fa + fb, to)
+
+
+class Counter:
+    """Saturation events of one step."""
+
+    def __init__(self) -> None:
+        self.n = 0
+
+    def sat(self, x: int, lim: int = QMAX) -> int:
+        if x > lim:
+            self.n += 1
+            return lim
+        if x < -lim:
+            self.n += 1
+            return -lim
+        return x
+
+
+def recip_seed(j: int) -> int:
+    """1 / (1 + (j + 1/2)/64) in Q1.30, rounded: round(2^37 / (129 + 2 j))."""
+    d = 129 + 2 * j
+    return ((1 << 37) + d // 2) // d
+
+
+def recip(m: int) -> tuple[int, int, bool]:
+    """(mantissa Q1.30, k, negative) with 1/|m| = mant/2^30 * 2^(k - 5), m in Q6.25."""
+    one = 1 << F["RECIP"]
+    x = abs(m)
+    k = 0
+    if x == 0:
+        return 0, 0, False
+    while x < one:
+        x <<= 1
+        k += 1
+    if x >= 2 * one:
+        x //= 2
+    y = recip_seed((x >> (F["RECIP"] - 6)) & 63)
+    for _ in range(2):  # Newton-Raphson y <- y (2 - X y), Q1.30
+        p = rshr(x * y, F["RECIP"])
+        y = rshr(y * (2 * one - p), F["RECIP"])
+    return min(y, one), k, m < 0
+
+
+def locate(t: Sequence[int], inv_dt: Sequence[int], x: int) -> tuple[int, int, bool]:
+    """(segment, fraction Q1.30, clamped) of x (Q9.22) in the table."""
+    n = len(t)
+    one = 1 << F["FRAC"]
+    if x <= t[0]:
+        return 0, 0, x < t[0]
+    if x >= t[-1]:
+        return n - 2, one, x > t[-1]
+    lo, hi = 0, n - 1
+    while hi - lo > 1:
+        mid = lo + (hi - lo) // 2
+        if x >= t[mid]:
+            lo = mid
+        else:
+            hi = mid
+    f = mul(x - t[lo], F["TIME"], inv_dt[lo], F["INV_DT"], F["FRAC"])
+    return lo, min(max(f, 0), one), False
+
+
+def interp(v: Sequence[int], i: int, frac: int) -> int:
+    return v[i] + rshr(frac * (v[i + 1] - v[i]), F["FRAC"])
+
+
+class _QModel:
+    controller = ""
+    name = ""
+    _reads = ""
+
+    def __init__(self) -> None:
+        self.reset()
+
+    def reset(self) -> None:
+        self.integ = 0
+        self.last = 0
+        self.sat_count = self.reject_count = self.arith_count = self.clip_count = 0
+
+    def close(self) -> None:
+        pass
+
+    def _clip_inputs(self, vals: Sequence[int]) -> tuple[dict[str, int], int]:
+        clips = Counter()
+        out = {}
+        for name, fname, v in zip(INPUT_FIELDS, INPUT_FORMATS, vals):
+            if name in self._reads:
+                out[name] = clips.sat(int(v), FS[fname])
+        return out, clips.n
+
+    def _rejected(self, vals: Sequence[int], invalid: int) -> bool:
+        mask = sum(1 << k for k, n in enumerate(INPUT_FIELDS) if n in self._reads)
+        return (invalid & mask) != 0
+
+    def _hold(self) -> OutputQ:
+        self.reject_count += 1
+        return OutputQ(self.last, 0, 0, 0, self.integ, STATUS_INPUT_REJECTED, self.sat_count,
+                       self.reject_count, self.arith_count, self.clip_count)
+
+    def _commit(self, raw: int, limit: int, status: int, events: int,
+                clips: int) -> tuple[int, int]:
+        d = min(max(raw, -limit), limit)
+        if d != raw:
+            status |= STATUS_SATURATED
+            self.sat_count += 1
+        if events:
+            status |= STATUS_ARITH_SATURATED
+            self.arith_count += events
+        if clips:
+            status |= STATUS_INPUT_CLIPPED
+            self.clip_count += clips
+        self.last = d
+        return d, status
+
+    def step_q(self, vals: Sequence[int], invalid: int = 0) -> OutputQ:
+        raise NotImplementedError
+
+    def step(self, inp: ControllerInput) -> ControllerOutput:
+        vals, invalid = input_to_q(inp)
+        return output_to_si(self.step_q(vals, invalid), self.controller)
+
+
+class SmcQModel(_QModel):
+    """Integer model of alvap_smc_q (eqs. 17 and 21)."""
+
+    controller = "smc"
+    name = "smc-fixed-qmodel"
+    _reads = INPUT_FIELDS
+
+    def __init__(self, p: SmcQValues) -> None:
+        self.p = p
+        super().__init__()
+
+    def _law(self, integ: int, e: int, de: int, x: dict[str, int], m_vz: int, m_q: int,
+             r: tuple[int, int, bool], ev: Counter) -> tuple[int, int, int]:
+        p = self.p
+        s = ev.sat(rescale(de, F["DE"], F["S"]) + mul(p.k1, F["GAIN"], e, F["E"], F["S"])
+                   + mul(p.k2, F["GAIN"], integ, F["INTEG"], F["S"]))       # eq. (17)
+        one = 1 << F["BLF"]
+        b = min(max(mul(s, F["S"], p.inv_eps, F["INV_EPS"], F["BLF"]), -one), one)
+        N = F["NUM"]
+        num = ev.sat(rescale(x["qdot_c"], F["ACC"], N)
+                     + mul(p.k1, F["GAIN"], de, F["DE"], N)
+                     + mul(p.k2, F["GAIN"], e, F["E"], N)
+                     - mul(m_vz, F["MVZ"], x["v_z"], F["VZ"], N)
+                     - mul(m_q, F["MQ"], x["q"], F["RATE"], N)
+                     + mul(p.rho, F["GAIN"], b, F["BLF"], N))               # eq. (21)
+        mant, k, neg = r
+        # 1/M_delta = mant 2^-30 2^(k-5) with M_delta in Q6.25: the exponent
+        # offset 5 = 30 - 25 (normalisation of Q6.25 to Q1.30).
+        off = F["RECIP"] - F["MDELTA"]
+        raw = rescale(num * mant, N + F["RECIP"] - (k - off), F["CMD"])
+        return s, b, -raw if neg else raw
+
+    def step_q(self, vals: Sequence[int], invalid: int = 0) -> OutputQ:
+        p = self.p
+        if self._rejected(vals, invalid):
+            return self._hold()
+        x, clips = self._clip_inputs(vals)
+        ev = Counter()
+        status = 0
+        i, frac, clamped = locate(p.t_s, p.inv_dt, x["t_s"])
+        if clamped:
+            status |= STATUS_TIME_CLAMPED
+        m_vz = interp(p.m_vz, i, frac)
+        m_q = interp(p.m_q, i, frac)
+        r = recip(interp(p.m_delta, i, frac))
+        e = ev.sat(rescale(x["theta_c"] - x["theta"], F["ANGLE"], F["E"]))
+        de = ev.sat(rescale(x["q_c"] - x["q"], F["RATE"], F["DE"]))
+        integ = ev.sat(self.integ + mul(p.period, F["PERIOD"], e, F["E"], F["INTEG"]))
+        lev = Counter()
+        s, b, raw = self._law(integ, e, de, x, m_vz, m_q, r, lev)
+        if abs(raw) > p.delta_limit and abs(integ) > abs(self.integ):
+            integ = self.integ
+            status |= STATUS_INTEGRATOR_HELD
+            lev = Counter()
+            s, b, raw = self._law(integ, e, de, x, m_vz, m_q, r, lev)
+        self.integ = integ
+        d, status = self._commit(raw, p.delta_limit, status, ev.n + lev.n, clips)
+        if abs(s) < p.eps:
+            status |= STATUS_IN_BOUNDARY_LAYER
+        return OutputQ(d, s, e, b, integ, status, self.sat_count, self.reject_count,
+                       self.arith_count, self.clip_count)
+
+
+class GsQModel(_QModel):
+    """Integer model of alvap_gs_q (Appendix A)."""
+
+    controller = "gs"
+    name = "gs-fixed-qmodel"
+    _reads = ("t_s", "q_c", "q")
+
+    def __init__(self, p: GsQValues) -> None:
+        self.p = p
+        super().__init__()
+
+    def _law(self, kc: int, e_q: int, integ: int, ev: Counter) -> int:
+        p = self.p
+        u = ev.sat(mul(p.tc, F["GAIN"], e_q, F["DE"], F["U"])
+                   + rescale(integ, F["INTEG"], F["U"]))
+        return mul(kc, F["GAIN"], u, F["U"], F["CMD"])                   # eq. (A.1)
+
+    def step_q(self, vals: Sequence[int], invalid: int = 0) -> OutputQ:
+        p = self.p
+        if self._rejected(vals, invalid):
+            return self._hold()
+        x, clips = self._clip_inputs(vals)
+        ev = Counter()
+        status = 0
+        i, frac, clamped = locate(p.t_s, p.inv_dt, x["t_s"])
+        if clamped:
+            status |= STATUS_TIME_CLAMPED
+        kc = interp(p.kc, i, frac)
+        e_q = ev.sat(rescale(x["q_c"] - x["q"], F["RATE"], F["DE"]))
+        integ = ev.sat(self.integ + mul(p.period, F["PERIOD"], e_q, F["DE"], F["INTEG"]))
+        lev = Counter()
+        raw = self._law(kc, e_q, integ, lev)
+        if abs(raw) > p.delta_limit and abs(integ) > abs(self.integ):
+            integ = self.integ
+            status |= STATUS_INTEGRATOR_HELD
+            lev = Counter()
+            raw = self._law(kc, e_q, integ, lev)
+        self.integ = integ
+        d, status = self._commit(raw, p.delta_limit, status, ev.n + lev.n, clips)
+        return OutputQ(d, 0, e_q, 0, integ, status, self.sat_count, self.reject_count,
+                       self.arith_count, self.clip_count)
+
