@@ -15,10 +15,10 @@ from __future__ import annotations
 import argparse
 import math
 import sys
+from collections.abc import Callable, Sequence
 from dataclasses import replace
 from importlib import resources
 from pathlib import Path
-from typing import Callable, Sequence
 
 from pysim.errors import AlvapError
 

@@ -12,11 +12,11 @@ from pathlib import Path
 import matplotlib
 
 matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
+import matplotlib.pyplot as plt
+import numpy as np
 
-from harness.gsdesign import FrozenCheck  # noqa: E402
-from harness.runner import Records  # noqa: E402
+from harness.gsdesign import FrozenCheck
+from harness.runner import Records
 
 STYLE = {"smc": dict(color="tab:blue", lw=1.2, label="SMC"),
          "gs": dict(color="tab:red", lw=1.0, ls="--", label="GS")}

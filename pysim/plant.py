@@ -27,8 +27,8 @@ inner loop: same inputs, same numbers, bit for bit.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Callable
 
 import numpy as np
 
@@ -166,7 +166,7 @@ class Plant:
         i = self._segment(t)
         cos = math.cos
 
-        def f(st, vz, q, th, d, y, yd):  # noqa: ANN001 - hot path
+        def f(st, vz, q, th, d, y, yd):
             zv, zq, zth, zd, mvz, mq, md, w = st
             vr = vz - w
             grav = (G0 * cos(th0 + th) - cth0) if nonlinear else zth * th

@@ -10,9 +10,9 @@ measured or synthetic winds.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Callable
 
 import numpy as np
 
@@ -21,7 +21,7 @@ from pysim.errors import ConfigError
 WindProfile = Callable[[float], float]
 
 
-def calm(t: float) -> float:  # noqa: ARG001 - signature of a wind profile
+def calm(t: float) -> float:
     """No wind."""
     return 0.0
 
