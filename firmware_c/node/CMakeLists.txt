@@ -14,14 +14,16 @@ target_link_libraries(alvap_can PUBLIC alvap m)
 target_compile_options(alvap_can PRIVATE ${ALVAP_NODE_WARNINGS})
 set_target_properties(alvap_can PROPERTIES POSITION_INDEPENDENT_CODE ON)
 
-add_executable(alvap_node alvap_node.c alvap_node_fixed.c)
-target_link_libraries(alvap_node PRIVATE alvap_can alvap m)
-target_compile_options(alvap_node PRIVATE ${ALVAP_NODE_WARNINGS})
+# Fixed-point controllers in the node when the library has them.
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/../include/alvap/alvap_smc_q.h
    AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/../include/alvap/alvap_gs_q.h
    AND ALVAP_FIXED_SOURCES)
-  target_compile_definitions(alvap_node PRIVATE ALVAP_NODE_HAVE_FIXED=1)
+  target_compile_definitions(alvap_can PUBLIC ALVAP_NODE_HAVE_FIXED=1)
 endif()
+
+add_executable(alvap_node alvap_node.c alvap_node_fixed.c)
+target_link_libraries(alvap_node PRIVATE alvap_can alvap m)
+target_compile_options(alvap_node PRIVATE ${ALVAP_NODE_WARNINGS})
 
 add_executable(alvap_can_codec alvap_can_codec.c)
 target_link_libraries(alvap_can_codec PRIVATE alvap_can)

@@ -139,7 +139,7 @@ typedef struct {
     int fd;
     double period_s;
     slot_t in[N_INPUTS];
-    float last_cmd;
+    double last_cmd;     /* [rad]: float path widened exactly, fixed path exact Q0.31 */
     uint32_t cmd_state;
     uint32_t last_set;
     uint32_t ctl_status;
@@ -350,8 +350,7 @@ static int32_t controller_init(node_t *n, char *why, size_t why_len)
     const alvap_paramfile_t *pf = &n->pf;
     if (pf->arith == ALVAP_ARITH_FIXED) {
         rc = alvap_node_fixed_init(&n->fx, pf, why, why_len);
-        n->period_s = (double)((pf->controller == ALVAP_CTL_SMC) ? pf->smc.period_s
-                                                                  : pf->gs.period_s);
+        n->period_s = alvap_node_fixed_period(pf);
     } else if (pf->controller == ALVAP_CTL_SMC) {
         rc = alvap_smc_init(&n->smc, &pf->smc);
         n->period_s = (double)pf->smc.period_s;
@@ -366,21 +365,34 @@ static int32_t controller_init(node_t *n, char *why, size_t why_len)
     return rc;
 }
 
-static void controller_step(node_t *n, const alvap_input_t *in, alvap_output_t *out)
+/* One controller step on double inputs; returns the command [rad]. */
+static double controller_step(node_t *n, const alvap_input_d_t *d, alvap_output_t *out)
 {
     int32_t rc = 0;
+    double cmd = n->last_cmd;
     if (n->pf.arith == ALVAP_ARITH_FIXED) {
-        rc = alvap_node_fixed_step(&n->fx, in, out);
-    } else if (n->pf.controller == ALVAP_CTL_SMC) {
-        rc = alvap_smc_step(&n->smc, in, out);
+        rc = alvap_node_fixed_step(&n->fx, d, out);
+        cmd = n->fx.delta_d;
     } else {
-        rc = alvap_gs_step(&n->gs, in, out);
+        /* double -> float: the same rounding ctypes applies on the direct path. */
+        alvap_input_t in;
+        in.t_s = (float)d->t_s;
+        in.q_c = (float)d->q_c;
+        in.qdot_c = (float)d->qdot_c;
+        in.theta_c = (float)d->theta_c;
+        in.q = (float)d->q;
+        in.theta = (float)d->theta;
+        in.v_z = (float)d->v_z;
+        rc = (n->pf.controller == ALVAP_CTL_SMC) ? alvap_smc_step(&n->smc, &in, out)
+                                                 : alvap_gs_step(&n->gs, &in, out);
+        cmd = (double)out->delta_c;
     }
     if (rc != 0) {
         /* Cannot happen after a successful init; never command garbage. */
-        out->delta_c = n->last_cmd;
+        cmd = n->last_cmd;
         out->status = ALVAP_STATUS_INPUT_REJECTED;
     }
+    return cmd;
 }
 
 /* ---- CAN I/O ------------------------------------------------------------ */
@@ -443,7 +455,7 @@ static void send_cmd(node_t *n)
 {
     uint8_t d[8] = {0u, 0u, 0u, 0u, 0u, 0u, 0u, 0u};
     alvap_can_set_raw(d, ALVAP_SIG_CMD_SETCOUNTER, (int64_t)n->last_set);
-    alvap_can_set(d, ALVAP_SIG_CMD_DELTAC, (double)n->last_cmd);
+    alvap_can_set(d, ALVAP_SIG_CMD_DELTAC, n->last_cmd);
     alvap_can_set_raw(d, ALVAP_SIG_CMD_CTLSTATUS, (int64_t)(n->ctl_status & 0xFFu));
     alvap_can_set_raw(d, ALVAP_SIG_CMD_CMDSTATE, (int64_t)n->cmd_state);
     alvap_can_set_raw(d, ALVAP_SIG_CMD_CYCLE, (int64_t)(n->cycles & 0xFFFFu));
@@ -530,26 +542,24 @@ static int32_t accept_frame(node_t *n, const struct can_frame *f, double t)
     return (rc == ALVAP_CAN_OK) ? slot : -1;
 }
 
-static void gather_input(const node_t *n, alvap_input_t *in)
+static void gather_input(const node_t *n, alvap_input_d_t *in)
 {
-    /* double -> float: the same rounding ctypes applies on the direct path. */
-    in->q = (float)alvap_can_get(n->in[0].data, ALVAP_SIG_SENS_RATE_Q);
-    in->v_z = (float)alvap_can_get(n->in[0].data, ALVAP_SIG_SENS_RATE_VZ);
-    in->theta = (float)alvap_can_get(n->in[1].data, ALVAP_SIG_SENS_ATT_THETA);
-    in->q_c = (float)alvap_can_get(n->in[2].data, ALVAP_SIG_GUID_A_QC);
-    in->qdot_c = (float)alvap_can_get(n->in[2].data, ALVAP_SIG_GUID_A_QDOTC);
-    in->theta_c = (float)alvap_can_get(n->in[3].data, ALVAP_SIG_GUID_B_THETAC);
-    in->t_s = (float)alvap_can_get(n->in[3].data, ALVAP_SIG_GUID_B_TIMES);
+    in->q = alvap_can_get(n->in[0].data, ALVAP_SIG_SENS_RATE_Q);
+    in->v_z = alvap_can_get(n->in[0].data, ALVAP_SIG_SENS_RATE_VZ);
+    in->theta = alvap_can_get(n->in[1].data, ALVAP_SIG_SENS_ATT_THETA);
+    in->q_c = alvap_can_get(n->in[2].data, ALVAP_SIG_GUID_A_QC);
+    in->qdot_c = alvap_can_get(n->in[2].data, ALVAP_SIG_GUID_A_QDOTC);
+    in->theta_c = alvap_can_get(n->in[3].data, ALVAP_SIG_GUID_B_THETAC);
+    in->t_s = alvap_can_get(n->in[3].data, ALVAP_SIG_GUID_B_TIMES);
 }
 
 static void run_control(node_t *n)
 {
-    alvap_input_t in;
+    alvap_input_d_t in;
     alvap_output_t out;
     memset(&out, 0, sizeof out);
     gather_input(n, &in);
-    controller_step(n, &in, &out);
-    n->last_cmd = out.delta_c;
+    n->last_cmd = controller_step(n, &in, &out);
     n->ctl_status = out.status;
     n->sat_count = out.sat_count;
 }
@@ -690,11 +700,11 @@ static int loop_realtime(node_t *n)
         const double age = t_wake - oldest;
         if (all_seen == 0u) {
             n->cmd_state = CMD_WAIT;
-            n->last_cmd = 0.0f;
+            n->last_cmd = 0.0;
             n->ctl_status = 0u;
         } else if (age > n->opt.safe_s) {
             n->cmd_state = CMD_SAFE;
-            n->last_cmd = 0.0f; /* documented safe command: nozzle centred */
+            n->last_cmd = 0.0; /* documented safe command: nozzle centred */
             n->timeouts++;
             for (uint32_t i = 0u; i < N_INPUTS; i++) {
                 n->in[i].cnt.valid = 0u; /* resynchronise counters */

@@ -21,9 +21,16 @@
 #include "alvap/alvap_smc_q.h"
 #endif
 
+/** Inputs as decoded from the bus, double precision (the fixed path
+ *  converts these to Q formats exactly as harness/fixed.py does). */
+typedef struct {
+    double t_s, q_c, qdot_c, theta_c, q, theta, v_z;
+} alvap_input_d_t;
+
 /** One fixed-point controller instance (SMC or GS), caller-owned. */
 typedef struct {
     uint32_t controller; /**< ALVAP_CTL_* */
+    double delta_d;      /**< last command, rad, exact Q0.31 value */
 #if defined(ALVAP_NODE_HAVE_FIXED)
     alvap_smc_q_t smc;
     alvap_gs_q_t gs;
@@ -36,8 +43,12 @@ typedef struct {
 int32_t alvap_node_fixed_init(alvap_node_fixed_t *fx, const alvap_paramfile_t *pf,
                               char *why, size_t why_len);
 
-/** One cycle: float inputs in, float command and diagnostics out. */
-int32_t alvap_node_fixed_step(alvap_node_fixed_t *fx, const alvap_input_t *in,
+/** Sample period [s] of the fixed parameters (Q0.31 -> s). */
+double alvap_node_fixed_period(const alvap_paramfile_t *pf);
+
+/** One cycle: double inputs in; command (exact value in fx->delta_d, float
+ *  copy in out->delta_c), status and counters out. */
+int32_t alvap_node_fixed_step(alvap_node_fixed_t *fx, const alvap_input_d_t *in,
                               alvap_output_t *out);
 
 #endif /* ALVAP_NODE_FIXED_H */

@@ -56,6 +56,25 @@ static uint32_t take_u32(cursor_t *c)
     return u;
 }
 
+static int32_t take_i32(cursor_t *c)
+{
+    /* Two's complement reinterpretation without implementation-defined
+     * conversion of out-of-range unsigned values. */
+    const uint32_t u = take_u32(c);
+    int32_t v = 0;
+    memcpy(&v, &u, sizeof v);
+    return v;
+}
+
+#if defined(ALVAP_NODE_HAVE_FIXED)
+static void take_qtable(cursor_t *c, int32_t *dst, uint32_t n)
+{
+    for (uint32_t i = 0u; i < n; i++) {
+        dst[i] = take_i32(c);
+    }
+}
+#endif
+
 static void take_table(cursor_t *c, float *dst, uint32_t n)
 {
     for (uint32_t i = 0u; i < n; i++) {
@@ -103,7 +122,45 @@ int32_t alvap_paramfile_parse(const uint8_t *buf, uint32_t len,
         memset(out, 0, sizeof *out);
         out->controller = buf[6];
         out->arith = buf[7];
-        if (out->controller == ALVAP_CTL_SMC) {
+        if (out->arith == ALVAP_ARITH_FIXED) {
+#if defined(ALVAP_NODE_HAVE_FIXED)
+            if (out->controller == ALVAP_CTL_SMC) {
+                alvap_smc_q_params_t *p = &out->smc_q;
+                p->period = take_i32(&c);
+                p->k1 = take_i32(&c);
+                p->k2 = take_i32(&c);
+                p->rho = take_i32(&c);
+                p->eps = take_i32(&c);
+                p->inv_eps = take_i32(&c);
+                p->delta_limit = take_i32(&c);
+                n = take_u32(&c);
+                if ((n >= 2u) && (n <= ALVAP_TABLE_MAX)) {
+                    p->n_points = n;
+                    take_qtable(&c, p->t_s, n);
+                    take_qtable(&c, p->inv_dt, n);
+                    take_qtable(&c, p->m_vz, n);
+                    take_qtable(&c, p->m_q, n);
+                    take_qtable(&c, p->m_delta, n);
+                }
+            } else {
+                alvap_gs_q_params_t *p = &out->gs_q;
+                p->period = take_i32(&c);
+                p->tc = take_i32(&c);
+                p->delta_limit = take_i32(&c);
+                n = take_u32(&c);
+                if ((n >= 2u) && (n <= ALVAP_TABLE_MAX)) {
+                    p->n_points = n;
+                    take_qtable(&c, p->t_s, n);
+                    take_qtable(&c, p->inv_dt, n);
+                    take_qtable(&c, p->kc, n);
+                }
+            }
+#else
+            n = 0u;
+            c.left = 0u;
+            (void)take_i32;
+#endif
+        } else if (out->controller == ALVAP_CTL_SMC) {
             alvap_smc_params_t *p = &out->smc;
             p->period_s = take_f32(&c);
             p->k1 = take_f32(&c);
@@ -131,6 +188,12 @@ int32_t alvap_paramfile_parse(const uint8_t *buf, uint32_t len,
                 take_table(&c, p->kc, n);
             }
         }
+#if !defined(ALVAP_NODE_HAVE_FIXED)
+        if (out->arith == ALVAP_ARITH_FIXED) {
+            rc = ALVAP_PF_ERR_FORMAT;
+            (void)snprintf(why, why_len, "fixed-point arithmetic is not built into this node");
+        } else
+#endif
         if ((n < 2u) || (n > ALVAP_TABLE_MAX)) {
             rc = ALVAP_PF_ERR_FORMAT;
             (void)snprintf(why, why_len, "table size %u outside 2..%u", (unsigned)n,

@@ -12,13 +12,18 @@
  *   12      L     payload
  *   12+L    4     CRC-32 (zlib) of bytes 0 .. 12+L-1
  *
- * Payload, float32 (IEEE 754) and uint32 values:
+ * Payload, arithmetic float: float32 (IEEE 754) and uint32 values
  *   SMC: period_s k1 k2 rho eps delta_limit, n, t_s[n] m_vz[n] m_q[n] m_delta[n]
  *   GS:  period_s tc delta_limit, n, t_s[n] kc[n]
- * (the fields of alvap_smc_params_t / alvap_gs_params_t, same units).
+ * (the fields of alvap_smc_params_t / alvap_gs_params_t, same units);
+ * arithmetic fixed: int32 and uint32 values, the fields of
+ * alvap_smc_q_params_t / alvap_gs_q_params_t as built off board by
+ * harness/fixed.py
+ *   SMC: period k1 k2 rho eps inv_eps delta_limit, n,
+ *        t_s[n] inv_dt[n] m_vz[n] m_q[n] m_delta[n]
+ *   GS:  period tc delta_limit, n, t_s[n] inv_dt[n] kc[n]
  *
- * The fixed-point controllers take the same float parameters (their init
- * converts them). The file is refused (negative code and a one-line reason)
+ * The file is refused (negative code and a one-line reason)
  * if missing, unreadable, too large, truncated, with a bad magic, version,
  * controller/arith code, length or CRC; the controller's own _init then
  * validates the values.
@@ -31,6 +36,10 @@
 
 #include "alvap/alvap_gs.h"
 #include "alvap/alvap_smc.h"
+#if defined(ALVAP_NODE_HAVE_FIXED)
+#include "alvap/alvap_gs_q.h"
+#include "alvap/alvap_smc_q.h"
+#endif
 
 #define ALVAP_PARAMFILE_VERSION 1u
 #define ALVAP_PARAMFILE_MAX_BYTES 4096u
@@ -53,6 +62,10 @@ typedef struct {
     uint32_t arith;               /**< ALVAP_ARITH_*                        */
     alvap_smc_params_t smc;       /**< valid when controller == SMC         */
     alvap_gs_params_t gs;         /**< valid when controller == GS          */
+#if defined(ALVAP_NODE_HAVE_FIXED)
+    alvap_smc_q_params_t smc_q;   /**< valid when SMC and arith == FIXED    */
+    alvap_gs_q_params_t gs_q;     /**< valid when GS and arith == FIXED     */
+#endif
 } alvap_paramfile_t;
 
 /**

@@ -96,6 +96,17 @@ def quantize_output(out: ControllerOutput) -> ControllerOutput:
     return replace(out, delta_c=_codec().quantize(CMD, "DeltaC", out.delta_c))
 
 
+def _batch_priority() -> None:
+    """Lockstep node: SCHED_BATCH, so a frame sent to it does not preempt the
+    plant at once; the node then handles a whole frame set per wake-up. Only
+    throughput changes (lockstep has no clock), which matters on slow
+    emulated guests. Silently skipped where not permitted."""
+    try:
+        os.sched_setscheduler(0, os.SCHED_BATCH, os.sched_param(0))
+    except (AttributeError, OSError):
+        pass
+
+
 # ---- node discovery ------------------------------------------------------------
 
 def node_path() -> Path:
@@ -137,6 +148,8 @@ class CanConfig:
     safe_ms: float = 100.0
     status_every: int = 10
     log_dir: str | None = None      # None: a temporary folder, removed on close
+    bus_echo: bool = True           # log own frames as the bus echoes them (bus order);
+                                    # False: log them at send time (faster, for replays)
     node: str | None = None         # node executable (default: node_path())
     faults: FaultConfig = field(default_factory=FaultConfig)
 
@@ -222,7 +235,7 @@ class CanBackend:
         self._node = Path(self.cfg.node) if self.cfg.node else node_path()
         try:
             self._bus = can.Bus(interface="socketcan", channel=self.cfg.channel,
-                                receive_own_messages=True)
+                                receive_own_messages=self.cfg.bus_echo)
         except (OSError, can.CanError, ValueError) as exc:
             self._cleanup_tmp()
             raise CanError(f"cannot open CAN interface {self.cfg.channel}: {exc} "
@@ -245,6 +258,7 @@ class CanBackend:
         self._sent_at: dict[int, float] = {}
         self._answered: set[int] = set()
         self._deadline0: float | None = None
+        self._replay_out: list[tuple[int, int, int, int]] | None = None
         self.node_stats: dict[str, Any] = {}
         self.node_exit: int | None = None
 
@@ -261,7 +275,9 @@ class CanBackend:
         err = self.stderr_path.open("wb")
         try:
             self._proc = subprocess.Popen(argv, stdin=subprocess.DEVNULL,
-                                          stdout=subprocess.DEVNULL, stderr=err)
+                                          stdout=subprocess.DEVNULL, stderr=err,
+                                          preexec_fn=_batch_priority
+                                          if self.cfg.mode == "lockstep" else None)
         except OSError as exc:
             raise CanError(f"cannot start {self._node}: {exc.strerror}") from None
         finally:
@@ -321,6 +337,9 @@ class CanBackend:
             self._bus.send(msg, timeout=0.2)
         except can.CanError as exc:
             raise CanError(f"cycle {self.cycle}: cannot send frame 0x{fid:03X}: {exc}") from None
+        if not self.cfg.bus_echo and self.log is not None:
+            msg.timestamp = time.time()
+            self.log.add(msg, "tx")
 
     def _service_delayed(self) -> None:
         if not self._delayed:
@@ -360,6 +379,8 @@ class CanBackend:
             self._last_cmd_counter = counter
             self._cmd = (raw["DeltaC"], raw["CmdState"], raw["CtlStatus"], raw["SetCounter"])
             self._cmd_count += 1
+            if self._replay_out is not None:
+                self._replay_out.append(self._cmd)
             self.timing.cmd_times.append(ts)
             sc = raw["SetCounter"]
             if raw["CmdState"] == 0 and sc in self._sent_at and sc not in self._answered:
@@ -508,6 +529,58 @@ class CanBackend:
         self._send_inputs(inp)
         return out
 
+    def replay(self, inputs: list[ControllerInput], window: int = 6) -> list[ControllerOutput]:
+        """Lockstep, open loop: send recorded inputs with up to ``window`` sets
+        in flight and return the node's commands, one per input, in order.
+
+        The node's command of cycle k depends only on the inputs of cycles
+        0..k, so commands identical to a closed-loop run's for that run's
+        recorded inputs mean a closed-loop CAN run would fly the same
+        trajectory; pipelining removes the bus round trip from the run time.
+        Starts a fresh node. ``window`` <= 7 keeps set counters unambiguous.
+        """
+        if self.cfg.mode != "lockstep":
+            raise CanError("replay needs lockstep mode")
+        if not 1 <= window <= 7:
+            raise CanError("replay window must be 1..7")
+        self.reset()
+        n = len(inputs)
+        self._replay_out = []
+        outs: list[ControllerOutput] = []
+        sent = 0
+        try:
+            while len(outs) < n:
+                while sent < n and sent - len(outs) < window:
+                    self.cycle = sent
+                    self._send_inputs(inputs[sent])
+                    sent += 1
+                t_end = time.monotonic() + self.cfg.timeout_s
+                while not self._replay_out:
+                    left = t_end - time.monotonic()
+                    if left <= 0 or (self._proc is not None and self._proc.poll() is not None):
+                        self._pump(0.05)
+                        if self._replay_out:
+                            break
+                        k = len(outs)
+                        raise CanNodeError(
+                            f"cycle {k} (t = {inputs[k].t_s:.3f} s): no command from the "
+                            f"node within {self.cfg.timeout_s:g} s ({self._node_ended()}); "
+                            f"logs kept in {self.dir}")
+                    self._pump(min(left, 0.1))
+                while self._replay_out and len(outs) < n:
+                    raw, _state, status, sc = self._replay_out.pop(0)
+                    k = len(outs)
+                    if sc != (k & 0x0F):
+                        raise CanNodeError(f"cycle {k}: command answers set counter {sc}, "
+                                           f"expected {k & 0x0F}")
+                    outs.append(ControllerOutput(
+                        delta_c=self.codec.value_of(CMD, "DeltaC", raw), status=status))
+        finally:
+            self._replay_out = None
+            self.cycle = sent
+            self.timing.cycles = sent
+        return outs
+
     def _check_open(self) -> None:
         if self._closed:
             raise CanError("CAN backend is closed")
@@ -556,12 +629,19 @@ def make_can_backend(controller: str, arith: str, tuning: Any, vehicle: Any,
     from harness import clib
     from harness.params import gs_tables, smc_tables
 
-    if controller == "smc":
-        params = clib.smc_params(tuning, smc_tables(vehicle))
-    elif controller == "gs":
-        params = clib.gs_params(tuning, gs_tables(vehicle, tuning))
+    if controller not in ("smc", "gs"):
+        raise CanError(f"unknown controller {controller!r} (smc or gs)")
+    if arith == "float":
+        params = (clib.smc_params(tuning, smc_tables(vehicle)) if controller == "smc"
+                  else clib.gs_params(tuning, gs_tables(vehicle, tuning)))
+    elif arith == "fixed":
+        from harness import fixed
+
+        params = (fixed.smc_q_struct(fixed.smc_q_values(tuning, smc_tables(vehicle)))
+                  if controller == "smc" else
+                  fixed.gs_q_struct(fixed.gs_q_values(tuning, gs_tables(vehicle, tuning))))
     else:
-        raise CanError(f"unknown controller {controller!r}")
+        raise CanError(f"unknown arithmetic {arith!r} (float or fixed)")
     return CanBackend(controller, arith, params, tuning.period_s, cfg)
 
 

@@ -1,8 +1,12 @@
 """Frame logs of a CAN run: candump's log format plus a decoded CSV.
 
-``frames.log`` is written by python-can's :class:`can.CanutilsLogWriter`
-(the format of ``candump -L``), so ``canplayer -I frames.log`` replays it and
-``cantools decode`` or any candump-aware tool reads it. ``frames.csv`` has one
+``frames.log`` is in the log format of ``candump -L`` (the format python-can's
+:class:`can.CanutilsLogWriter` writes and :class:`can.CanutilsLogReader`
+reads: ``(seconds.micros) IFACE ID#DATA``), so ``canplayer -I frames.log``
+replays it and ``cantools decode`` or any candump-aware tool reads it. Lines
+are formatted here directly (one f-string per frame, several times cheaper
+than a python-can writer call, which matters in an emulated VM); a test reads
+the file back with python-can's reader. ``frames.csv`` has one
 row per frame: time, direction, ID, frame name, DLC, data, receiver-check
 result and the decoded signals.
 
@@ -35,14 +39,16 @@ class FrameLog:
         self.csv_path = self.dir / f"{stem}.csv"
         self.codec = codec
         self.channel = channel
-        self._writer = can.CanutilsLogWriter(str(self.log_path), channel=channel, append=False)
+        self._log_fh = self.log_path.open("w", buffering=1 << 16)
         self._rows: list[tuple[float, str, int, bytes]] = []
         self.n = 0
         self._closed = False
 
     def add(self, msg: can.Message, direction: str) -> None:
         """Log one frame ("tx" sent by the plant, "rx" from the node)."""
-        self._writer.on_message_received(msg)
+        fid = int(msg.arbitration_id)
+        self._log_fh.write(f"({msg.timestamp:.6f}) {self.channel} {fid:03X}#"
+                           f"{bytes(msg.data).hex().upper()}\n")
         self._rows.append((float(msg.timestamp), direction, int(msg.arbitration_id),
                            bytes(msg.data)))
         self.n += 1
@@ -56,7 +62,7 @@ class FrameLog:
         if self._closed:
             return
         self._closed = True
-        self._writer.stop()
+        self._log_fh.close()
         with self.csv_path.open("w", newline="") as fh:
             w = csv.writer(fh)
             w.writerow(CSV_HEADER)

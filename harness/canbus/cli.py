@@ -59,7 +59,8 @@ def _vcan_vm(args: argparse.Namespace) -> int:
     if not cmd:
         return _err("no command given (usage: alvap vcan vm -- CMD ...)")
     return run_in_vm(cmd, kernel=args.kernel, rwdirs=args.rwdir, memory=args.memory,
-                     kvm=args.kvm)
+                     kvm=args.kvm,
+                     cpus=args.cpus)
 
 
 # ---- can ------------------------------------------------------------------------
@@ -247,6 +248,7 @@ def register(subparsers: Any) -> None:
                     help="extra folder the guest may write (the current folder always is)")
     vm.add_argument("--memory", help="guest memory, e.g. 2G")
     vm.add_argument("--kvm", action="store_true", help="use KVM (hangs on some nested hosts)")
+    vm.add_argument("--cpus", type=int, help="guest CPUs (default: virtme-ng's)")
     vm.add_argument("cmd", nargs=argparse.REMAINDER, help="-- then the command")
     vm.set_defaults(func=_guard(_vcan_vm))
 

@@ -26,7 +26,7 @@ import math
 from dataclasses import dataclass
 from functools import lru_cache
 from pathlib import Path
-from typing import Mapping
+from typing import Any, Mapping
 
 import cantools
 from cantools.database.can import Database, Message, Signal
@@ -82,11 +82,8 @@ def database(path: str | None = None) -> Database:
     return db
 
 
-def crc8_j1850(data: bytes, crc: int = 0xFF) -> int:
-    """CRC-8 SAE J1850: poly 0x1D, init ``crc`` (0xFF), final xor 0xFF.
-
-    Check value: ``crc8_j1850(b"123456789") == 0x4B``.
-    """
+def crc8_j1850_bitwise(data: bytes, crc: int = 0xFF) -> int:
+    """CRC-8 SAE J1850 computed bit by bit (the definition; see crc8_j1850)."""
     for byte in data:
         crc ^= byte
         for _ in range(8):
@@ -94,11 +91,38 @@ def crc8_j1850(data: bytes, crc: int = 0xFF) -> int:
     return crc ^ 0xFF
 
 
+def _crc8_table() -> tuple[int, ...]:
+    table = []
+    for b in range(256):
+        crc = b
+        for _ in range(8):
+            crc = ((crc << 1) ^ 0x1D) & 0xFF if crc & 0x80 else (crc << 1) & 0xFF
+        table.append(crc)
+    return tuple(table)
+
+
+_CRC8 = _crc8_table()
+
+
+def crc8_j1850(data: bytes, crc: int = 0xFF) -> int:
+    """CRC-8 SAE J1850: poly 0x1D, init ``crc`` (0xFF), final xor 0xFF
+    (table driven). Check value: ``crc8_j1850(b"123456789") == 0x4B``."""
+    t = _CRC8
+    for byte in data:
+        crc = t[crc ^ byte]
+    return crc ^ 0xFF
+
+
 def e2e_crc(frame_id: int, data: bytes) -> int:
     """The E2E CRC of a frame: over the ID (low, high byte) and data[1:8]."""
     if len(data) != 8:
         raise CanCodecError(f"E2E frames have 8 data bytes, got {len(data)}")
-    return crc8_j1850(bytes((frame_id & 0xFF, (frame_id >> 8) & 0xFF)) + bytes(data[1:8]))
+    t = _CRC8
+    crc = t[0xFF ^ (frame_id & 0xFF)]
+    crc = t[crc ^ ((frame_id >> 8) & 0xFF)]
+    for byte in data[1:8]:
+        crc = t[crc ^ byte]
+    return crc ^ 0xFF
 
 
 @dataclass(frozen=True)
@@ -132,9 +156,18 @@ class Codec:
         self._by_name: dict[str, Message] = {m.name: m for m in self.db.messages}
         self._by_id: dict[int, Message] = {m.frame_id: m for m in self.db.messages}
         self._ranges: dict[tuple[str, str], SignalRange] = {}
+        self._conv: dict[tuple[str, str], Any] = {}
+        # Per frame: (name, start, length, signed) of every signal, for the
+        # fast pack/unpack below (tests check it against cantools' own).
+        self._layout: dict[str, tuple[tuple[str, int, int, bool], ...]] = {}
         for m in self.db.messages:
             for s in m.signals:
+                if s.byte_order != "little_endian" or s.is_float:
+                    raise CanCodecError(f"{m.name}.{s.name}: only Intel integer signals")
                 self._ranges[(m.name, s.name)] = signal_range(s)
+                self._conv[(m.name, s.name)] = s.conversion
+            self._layout[m.name] = tuple((s.name, s.start, s.length, s.is_signed)
+                                         for s in m.signals)
 
     # ---- lookup --------------------------------------------------------
     def message(self, name_or_id: str | int) -> Message:
@@ -162,8 +195,7 @@ class Codec:
             if rng.sentinel is None:
                 raise CanCodecError(f"{msg}.{sig} cannot carry a non-finite value")
             return rng.sentinel
-        signal = self.message(msg).get_signal_by_name(sig)
-        raw = int(signal.conversion.numeric_scaled_to_raw(value))
+        raw = int(self._conv[(msg, sig)].numeric_scaled_to_raw(value))
         return min(max(raw, rng.raw_min), rng.raw_max)
 
     def value_of(self, msg: str, sig: str, raw: int) -> float:
@@ -171,8 +203,7 @@ class Codec:
         rng = self._ranges[(msg, sig)]
         if rng.sentinel is not None and raw == rng.sentinel:
             return math.nan
-        signal = self.message(msg).get_signal_by_name(sig)
-        return float(signal.conversion.raw_to_scaled(raw, decode_choices=False))
+        return float(self._conv[(msg, sig)].raw_to_scaled(raw, decode_choices=False))
 
     def quantize(self, msg: str, sig: str, value: float) -> float:
         """What the receiver sees for ``value`` sent in ``msg.sig``."""
@@ -187,14 +218,21 @@ class Codec:
         Signals not in ``raws`` are 0. Raw codes are not range-checked beyond
         their bit width (fault injection uses this on purpose)."""
         m = self.message(name)
-        values = {s.name: 0 for s in m.signals}
-        for k, v in raws.items():
-            if k not in values:
+        layout = self._layout[name]
+        known = {n for n, _, _, _ in layout}
+        for k in raws:
+            if k not in known:
                 raise CanCodecError(f"{name} has no signal {k!r}")
-            values[k] = int(v)
-        values["Counter"] = counter & 0x0F
-        values["Crc"] = 0
-        data = bytearray(m.encode(values, scaling=False, strict=False, padding=False))
+        word = 0
+        for sname, start, length, _signed in layout:
+            if sname == "Counter":
+                raw = counter & 0x0F
+            elif sname == "Crc":
+                continue
+            else:
+                raw = int(raws.get(sname, 0))
+            word |= (raw & ((1 << length) - 1)) << start
+        data = bytearray(word.to_bytes(8, "little"))
         data[0] = e2e_crc(m.frame_id, bytes(data)) if crc is None else crc & 0xFF
         return bytes(data)
 
@@ -208,8 +246,14 @@ class Codec:
         m = self.message(frame_id)
         if len(data) != m.length:
             raise CanCodecError(f"{m.name}: DLC {len(data)}, expected {m.length}")
-        out = m.decode(bytes(data), decode_choices=False, scaling=False)
-        return {k: int(v) for k, v in out.items()}
+        word = int.from_bytes(bytes(data), "little")
+        out: dict[str, int] = {}
+        for sname, start, length, signed in self._layout[m.name]:
+            raw = (word >> start) & ((1 << length) - 1)
+            if signed and raw >> (length - 1):
+                raw -= 1 << length
+            out[sname] = raw
+        return out
 
     def decode(self, frame_id: int, data: bytes) -> dict[str, float]:
         """Scaled values of every signal (sentinel -> NaN; no checks)."""

@@ -11,10 +11,13 @@ whose header documents the same table):
     12  L  payload: float32 / uint32 fields of the C parameter struct
     12+L 4 CRC-32 (zlib.crc32) of bytes 0 .. 12+L-1
 
-Payload: SMC ``period_s k1 k2 rho eps delta_limit n t_s[n] m_vz[n] m_q[n]
-m_delta[n]``; GS ``period_s tc delta_limit n t_s[n] kc[n]``. Values are
-packed as float32 exactly as ctypes stores them in the C structs, so the node
-and the ctypes path run on bit-identical parameters.
+Payload, float arithmetic (float32, count uint32): SMC ``period_s k1 k2 rho
+eps delta_limit n t_s[n] m_vz[n] m_q[n] m_delta[n]``; GS ``period_s tc
+delta_limit n t_s[n] kc[n]``. Fixed arithmetic (int32 Q values of
+:mod:`harness.fixed`): SMC ``period k1 k2 rho eps inv_eps delta_limit n t_s[n]
+inv_dt[n] m_vz[n] m_q[n] m_delta[n]``; GS ``period tc delta_limit n t_s[n]
+inv_dt[n] kc[n]``. Values are packed exactly as ctypes stores them in the C
+structs, so the node and the ctypes path run on bit-identical parameters.
 """
 
 from __future__ import annotations
@@ -34,10 +37,15 @@ MAX_BYTES = 4096
 CONTROLLERS = {"smc": 0, "gs": 1}
 ARITHS = {"float": 0, "fixed": 1}
 
-SMC_SCALARS = ("period_s", "k1", "k2", "rho", "eps", "delta_limit")
-SMC_TABLES = ("t_s", "m_vz", "m_q", "m_delta")
-GS_SCALARS = ("period_s", "tc", "delta_limit")
-GS_TABLES = ("t_s", "kc")
+#: (controller, arith) -> (scalar fields, table fields, struct code).
+LAYOUTS: dict[tuple[str, str], tuple[tuple[str, ...], tuple[str, ...], str]] = {
+    ("smc", "float"): (("period_s", "k1", "k2", "rho", "eps", "delta_limit"),
+                       ("t_s", "m_vz", "m_q", "m_delta"), "f"),
+    ("gs", "float"): (("period_s", "tc", "delta_limit"), ("t_s", "kc"), "f"),
+    ("smc", "fixed"): (("period", "k1", "k2", "rho", "eps", "inv_eps", "delta_limit"),
+                       ("t_s", "inv_dt", "m_vz", "m_q", "m_delta"), "i"),
+    ("gs", "fixed"): (("period", "tc", "delta_limit"), ("t_s", "inv_dt", "kc"), "i"),
+}
 
 
 class ParamFileError(ValueError):
@@ -54,23 +62,24 @@ class NodeParams:
     tables: dict[str, tuple[float, ...]]
 
 
-def _layout(controller: str) -> tuple[tuple[str, ...], tuple[str, ...]]:
-    if controller == "smc":
-        return SMC_SCALARS, SMC_TABLES
-    if controller == "gs":
-        return GS_SCALARS, GS_TABLES
-    raise ParamFileError(f"unknown controller {controller!r} (smc or gs)")
+def _layout(controller: str, arith: str) -> tuple[tuple[str, ...], tuple[str, ...], str]:
+    if controller not in CONTROLLERS:
+        raise ParamFileError(f"unknown controller {controller!r} (smc or gs)")
+    if arith not in ARITHS:
+        raise ParamFileError(f"unknown arithmetic {arith!r} (float or fixed)")
+    return LAYOUTS[(controller, arith)]
 
 
 def from_struct(controller: str, arith: str, params: Any) -> NodeParams:
     """Take the fields of a C parameter struct (ctypes ``SmcParams`` /
     ``GsParams`` from :mod:`harness.clib`, or any object with those
-    attributes)."""
-    scalars_n, tables_n = _layout(controller)
+    attributes); fixed arithmetic takes ``SmcQParams`` / ``GsQParams``."""
+    scalars_n, tables_n, code = _layout(controller, arith)
+    conv = float if code == "f" else int
     try:
         n = int(params.n_points)
-        scalars = {k: float(getattr(params, k)) for k in scalars_n}
-        tables = {k: tuple(float(v) for v in list(getattr(params, k))[:n]) for k in tables_n}
+        scalars = {k: conv(getattr(params, k)) for k in scalars_n}
+        tables = {k: tuple(conv(v) for v in list(getattr(params, k))[:n]) for k in tables_n}
     except AttributeError as exc:
         raise ParamFileError(f"{controller} parameters lack a field: {exc}") from None
     return NodeParams(controller, arith, scalars, tables)
@@ -78,9 +87,7 @@ def from_struct(controller: str, arith: str, params: Any) -> NodeParams:
 
 def encode(p: NodeParams) -> bytes:
     """The file image of ``p``."""
-    scalars_n, tables_n = _layout(p.controller)
-    if p.arith not in ARITHS:
-        raise ParamFileError(f"unknown arithmetic {p.arith!r} (float or fixed)")
+    scalars_n, tables_n, code = _layout(p.controller, p.arith)
     missing = [k for k in scalars_n if k not in p.scalars] + [
         k for k in tables_n if k not in p.tables
     ]
@@ -93,12 +100,13 @@ def encode(p: NodeParams) -> bytes:
     if not 2 <= n <= TABLE_MAX:
         raise ParamFileError(f"table size {n} outside 2..{TABLE_MAX}")
     try:
-        payload = struct.pack(f"<{len(scalars_n)}f", *(p.scalars[k] for k in scalars_n))
+        payload = struct.pack(f"<{len(scalars_n)}{code}", *(p.scalars[k] for k in scalars_n))
         payload += struct.pack("<I", n)
         for k in tables_n:
-            payload += struct.pack(f"<{n}f", *p.tables[k])
+            payload += struct.pack(f"<{n}{code}", *p.tables[k])
     except (struct.error, OverflowError) as exc:
-        raise ParamFileError(f"parameter not representable as float32: {exc}") from None
+        raise ParamFileError(f"parameter not representable as "
+                             f"{'float32' if code == 'f' else 'int32'}: {exc}") from None
     head = MAGIC + struct.pack(
         "<HBBI", VERSION, CONTROLLERS[p.controller], ARITHS[p.arith], len(payload)
     )
@@ -125,10 +133,10 @@ def decode(image: bytes, src: str = "<bytes>") -> NodeParams:
     if ctl not in names or arith not in ariths:
         raise ParamFileError(f"{src}: unknown controller {ctl} or arithmetic {arith}")
     controller = names[ctl]
-    scalars_n, tables_n = _layout(controller)
+    scalars_n, tables_n, code = _layout(controller, ariths[arith])
     off = 12
     try:
-        sc = struct.unpack_from(f"<{len(scalars_n)}f", image, off)
+        sc = struct.unpack_from(f"<{len(scalars_n)}{code}", image, off)
         off += 4 * len(scalars_n)
         (n,) = struct.unpack_from("<I", image, off)
         off += 4
@@ -136,7 +144,7 @@ def decode(image: bytes, src: str = "<bytes>") -> NodeParams:
             raise ParamFileError(f"{src}: table size {n} outside 2..{TABLE_MAX}")
         tables: dict[str, tuple[float, ...]] = {}
         for k in tables_n:
-            tables[k] = struct.unpack_from(f"<{n}f", image, off)
+            tables[k] = struct.unpack_from(f"<{n}{code}", image, off)
             off += 4 * n
     except struct.error:
         raise ParamFileError(f"{src}: payload does not fit the {controller} layout") from None
@@ -174,5 +182,6 @@ def read(path: str | Path) -> NodeParams:
 def make(controller: str, arith: str, scalars: dict[str, float],
          tables: dict[str, Sequence[float]]) -> NodeParams:
     """Build from plain values (tests, tools)."""
+    conv = float if arith == "float" else int
     return NodeParams(controller, arith, dict(scalars),
-                      {k: tuple(float(x) for x in v) for k, v in tables.items()})
+                      {k: tuple(conv(x) for x in v) for k, v in tables.items()})

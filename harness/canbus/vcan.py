@@ -104,7 +104,7 @@ def find_kernel(explicit: str | None = None) -> Path:
 
 def vm_command(cmd: Sequence[str], *, kernel: str | None = None,
                rwdirs: Sequence[str] = (), memory: str | None = None,
-               kvm: bool = False, channel: str = "vcan0") -> list[str]:
+               kvm: bool = False, channel: str = "vcan0", cpus: int | None = None) -> list[str]:
     """The ``vng`` argv that runs ``cmd`` in a VM with vcan ``channel``."""
     if not cmd:
         raise VcanError("no command given (usage: alvap vcan vm -- CMD ...)")
@@ -134,6 +134,10 @@ def vm_command(cmd: Sequence[str], *, kernel: str | None = None,
         argv += ["--rwdir", str(d)]
     if memory:
         argv += ["--memory", memory]
+    if cpus is not None:
+        if not 1 <= int(cpus) <= 64:
+            raise VcanError(f"--cpus {cpus}: 1..64")
+        argv += ["--cpus", str(int(cpus))]
     argv += ["--exec", inner]
     return argv
 
