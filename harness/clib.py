@@ -313,7 +313,7 @@ class SmcQParams(C.Structure):
 class SmcQ(C.Structure):
     """alvap_smc_q_t."""
 
-    _fields_ = [("p", SmcQParams), ("integ", I32), ("last_delta", I32),
+    _fields_ = [("p", SmcQParams), ("integ", C.c_int64), ("last_delta", I32),
                 ("sat_count", U32), ("reject_count", U32), ("arith_count", U32),
                 ("clip_count", U32), ("initialised", U32)]
 
@@ -328,7 +328,7 @@ class GsQParams(C.Structure):
 class GsQ(C.Structure):
     """alvap_gs_q_t."""
 
-    _fields_ = [("p", GsQParams), ("integ", I32), ("last_delta", I32),
+    _fields_ = [("p", GsQParams), ("integ", C.c_int64), ("last_delta", I32),
                 ("sat_count", U32), ("reject_count", U32), ("arith_count", U32),
                 ("clip_count", U32), ("initialised", U32)]
 

@@ -361,13 +361,14 @@ def closed_loop_table(rows: list[ClosedLoopRow]) -> list[list[object]]:
              _g(r.delta, 3), _g(r.tolerance, 3), "yes" if r.ok else "NO"] for r in rows]
 
 
-SWEEP_HEADER = ["controller", "samples", "n", "max_|cmd|/limit", "clip_flagged",
+SWEEP_HEADER = ["controller", "samples", "n", "max_abs_cmd_over_limit", "clip_flagged",
                 "clip_expected", "max_err_deg_vs_float64", "c_vs_qmodel_mismatches", "pass"]
 
 
 def sweep_table(rows: list[SweepRow]) -> list[list[object]]:
     return [[r.controller, r.kind, r.n, _g(r.max_abs_cmd_over_limit), r.clip_flagged,
-             r.clip_expected, _g(r.max_err_deg_vs_float), r.qmodel_mismatches,
+             r.clip_expected, "-" if r.kind == "beyond" else _g(r.max_err_deg_vs_float),
+             r.qmodel_mismatches,
              "yes" if r.ok else "NO"] for r in rows]
 
 

@@ -49,10 +49,11 @@ class QFormat:
     unit: str
     description: str
     full_scale: float | None = None  # input clip level (SI), inputs only
+    bits: int = 32  # storage width (64 only for the integrator state)
 
     @property
     def int_bits(self) -> int:
-        return 31 - self.frac
+        return self.bits - 1 - self.frac
 
     @property
     def label(self) -> str:
@@ -82,7 +83,9 @@ FORMATS: dict[str, QFormat] = {f.name: f for f in (
     QFormat("VZ", 21, "m/s", "measured v_z", 512.0),
     QFormat("E", 27, "rad", "SMC e = theta_c - theta"),
     QFormat("DE", 28, "rad/s", "q_c - q (SMC de, GS e_q)"),
-    QFormat("INTEG", 29, "rad s | rad", "integrators (SMC int e, GS int e_q)"),
+    QFormat("INTEG", 29, "rad s | rad", "integrator read-out (SMC int e, GS int e_q)"),
+    QFormat("ACC_INTEG", 58, "rad s | rad", "integrator state (int64, limited to +-4)",
+            bits=64),
     QFormat("S", 27, "rad/s", "SMC sliding variable s"),
     QFormat("BLF", 30, "-", "SMC sat(s/eps)"),
     QFormat("NUM", 26, "rad/s^2", "SMC numerator of eq. (21)"),

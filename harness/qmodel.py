@@ -36,6 +36,8 @@ from harness.fixed import (
 )
 
 QMAX = 2**31 - 1
+#: Integrator state limit (Q5.58): the Q2.29 range, so its read-out fits int32.
+IMAX = QMAX << (58 - 29)
 F = {k: v.frac for k, v in FORMATS.items()}
 FS = {k: v.fs_raw for k, v in FORMATS.items() if v.full_scale is not None}
 
@@ -147,10 +149,14 @@ class _QModel:
         mask = sum(1 << k for k, n in enumerate(INPUT_FIELDS) if n in self._reads)
         return (invalid & mask) != 0
 
+    def _readout(self) -> int:
+        """The integrator state (Q5.58) rounded to its Q2.29 output."""
+        return rescale(self.integ, F["ACC_INTEG"], F["INTEG"])
+
     def _hold(self) -> OutputQ:
         self.reject_count += 1
-        return OutputQ(self.last, 0, 0, 0, self.integ, STATUS_INPUT_REJECTED, self.sat_count,
-                       self.reject_count, self.arith_count, self.clip_count)
+        return OutputQ(self.last, 0, 0, 0, self._readout(), STATUS_INPUT_REJECTED,
+                       self.sat_count, self.reject_count, self.arith_count, self.clip_count)
 
     def _commit(self, raw: int, limit: int, status: int, events: int,
                 clips: int) -> tuple[int, int]:
@@ -186,9 +192,10 @@ class SmcQModel(_QModel):
         self.p = p
         super().__init__()
 
-    def _law(self, integ: int, e: int, de: int, x: dict[str, int], m_vz: int, m_q: int,
+    def _law(self, acc: int, e: int, de: int, x: dict[str, int], m_vz: int, m_q: int,
              r: tuple[int, int, bool], ev: Counter) -> tuple[int, int, int]:
         p = self.p
+        integ = rescale(acc, F["ACC_INTEG"], F["INTEG"])
         s = ev.sat(rescale(de, F["DE"], F["S"]) + mul(p.k1, F["GAIN"], e, F["E"], F["S"])
                    + mul(p.k2, F["GAIN"], integ, F["INTEG"], F["S"]))       # eq. (17)
         one = 1 << F["BLF"]
@@ -222,7 +229,8 @@ class SmcQModel(_QModel):
         r = recip(interp(p.m_delta, i, frac))
         e = ev.sat(rescale(x["theta_c"] - x["theta"], F["ANGLE"], F["E"]))
         de = ev.sat(rescale(x["q_c"] - x["q"], F["RATE"], F["DE"]))
-        integ = ev.sat(self.integ + mul(p.period, F["PERIOD"], e, F["E"], F["INTEG"]))
+        integ = ev.sat(self.integ + mul(p.period, F["PERIOD"], e, F["E"], F["ACC_INTEG"]),
+                       IMAX)
         lev = Counter()
         s, b, raw = self._law(integ, e, de, x, m_vz, m_q, r, lev)
         if abs(raw) > p.delta_limit and abs(integ) > abs(self.integ):
@@ -234,7 +242,7 @@ class SmcQModel(_QModel):
         d, status = self._commit(raw, p.delta_limit, status, ev.n + lev.n, clips)
         if abs(s) < p.eps:
             status |= STATUS_IN_BOUNDARY_LAYER
-        return OutputQ(d, s, e, b, integ, status, self.sat_count, self.reject_count,
+        return OutputQ(d, s, e, b, self._readout(), status, self.sat_count, self.reject_count,
                        self.arith_count, self.clip_count)
 
 
@@ -252,7 +260,7 @@ class GsQModel(_QModel):
     def _law(self, kc: int, e_q: int, integ: int, ev: Counter) -> int:
         p = self.p
         u = ev.sat(mul(p.tc, F["GAIN"], e_q, F["DE"], F["U"])
-                   + rescale(integ, F["INTEG"], F["U"]))
+                   + rescale(integ, F["ACC_INTEG"], F["U"]))
         return mul(kc, F["GAIN"], u, F["U"], F["CMD"])                   # eq. (A.1)
 
     def step_q(self, vals: Sequence[int], invalid: int = 0) -> OutputQ:
@@ -267,7 +275,8 @@ class GsQModel(_QModel):
             status |= STATUS_TIME_CLAMPED
         kc = interp(p.kc, i, frac)
         e_q = ev.sat(rescale(x["q_c"] - x["q"], F["RATE"], F["DE"]))
-        integ = ev.sat(self.integ + mul(p.period, F["PERIOD"], e_q, F["DE"], F["INTEG"]))
+        integ = ev.sat(self.integ + mul(p.period, F["PERIOD"], e_q, F["DE"], F["ACC_INTEG"]),
+                       IMAX)
         lev = Counter()
         raw = self._law(kc, e_q, integ, lev)
         if abs(raw) > p.delta_limit and abs(integ) > abs(self.integ):
@@ -277,6 +286,6 @@ class GsQModel(_QModel):
             raw = self._law(kc, e_q, integ, lev)
         self.integ = integ
         d, status = self._commit(raw, p.delta_limit, status, ev.n + lev.n, clips)
-        return OutputQ(d, 0, e_q, 0, integ, status, self.sat_count, self.reject_count,
-                       self.arith_count, self.clip_count)
+        return OutputQ(d, 0, e_q, 0, self._readout(), status, self.sat_count,
+                       self.reject_count, self.arith_count, self.clip_count)
 

@@ -194,3 +194,26 @@ def test_runner_flies_the_fixed_backend(tuning):
     rec = run_config(case_config("nominal", controller="gs", arithmetic="fixed",
                                  duration_s=5.0))
     assert rec.meta["backend"] == "gs-fixed-ctypes" and len(rec) == 500
+
+
+@pytest.mark.parametrize("rate", [50.0, 1000.0])
+@pytest.mark.parametrize("ctl", ["smc", "gs"])
+def test_open_loop_snr_holds_at_the_rate_extremes(ctl, rate):
+    """The integrator accumulates exactly (int64 Q5.58): at 1 kHz the per-step
+    increment is tiny, a 32-bit integrator would bias the integral."""
+    import numpy as np
+
+    from harness.runner import Setup, make_backend, run
+    from tests.conftest import case_config
+
+    cfg = case_config("gust", controller=ctl, duration_s=60.0,
+                      tuning_overrides={"controller": {"rate_hz": rate}})
+    setup = Setup.from_config(cfg)
+    fb = make_backend(cfg, setup.tuning, setup.vehicle)
+    inputs = run(setup, fb).inputs()
+    fb.reset()
+    fx = fixed.make_fixed(ctl, setup.tuning, setup.vehicle)
+    d = np.array([[fb.step(i).delta_c, fx.step(i).delta_c] for i in inputs])
+    err = d[:, 1] - d[:, 0]
+    snr = 10 * np.log10(np.sum(d[:, 0] ** 2) / np.sum(err ** 2))
+    assert snr >= 60.0 and np.degrees(np.max(np.abs(err))) <= 0.02

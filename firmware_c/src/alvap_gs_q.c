@@ -58,10 +58,11 @@ void alvap_gs_q_reset(alvap_gs_q_t *ctl)
 
 /* eq. (A.1): delta = Kc (Tc e_q + I); u in Q4.27, Kc u Q8.54 -> Q0.31. */
 static int64_t gs_law(const alvap_gs_q_params_t *p, int32_t kc, int32_t e_q,
-                      int32_t integ, uint32_t *events)
+                      int64_t integ, uint32_t *events)
 {
+    /* Q5.58 state -> Q4.27 directly (one rounding). */
     const int32_t u = alvap_q_sat(alvap_q_mulr(p->tc, e_q, 28u) +
-                                      alvap_q_rshr((int64_t)integ, 2u),
+                                      alvap_q_rshr(integ, ALVAP_Q_ACC_INTEG_FRAC - 27u),
                                   ALVAP_Q_MAX, events);
     return alvap_q_mulr(kc, u, 23u);
 }
@@ -99,7 +100,7 @@ int32_t alvap_gs_q_step(alvap_gs_q_t *ctl, const alvap_input_q_t *in,
             const alvap_qtable_pos_t pos =
                 alvap_qtable_locate(p->t_s, p->inv_dt, p->n_points, t);
             const int32_t kc = alvap_qtable_value(p->kc, pos);
-            int32_t integ = 0;
+            int64_t integ = 0;
             int64_t raw = 0;
             if (pos.clamped != 0u) {
                 status |= ALVAP_STATUS_TIME_CLAMPED;
@@ -107,12 +108,13 @@ int32_t alvap_gs_q_step(alvap_gs_q_t *ctl, const alvap_input_q_t *in,
             /* Q2.29 - Q2.29 -> Q3.28; |.| <= 2 FS, never saturates. */
             e_q = alvap_q_sat(alvap_q_rshr((int64_t)q_c - (int64_t)q, 1u),
                               ALVAP_Q_MAX, &events);
-            /* I + T e_q: Q0.31 x Q3.28 = Q3.59 -> Q2.29 */
-            integ = alvap_q_sat((int64_t)ctl->integ + alvap_q_mulr(p->period, e_q, 30u),
-                                ALVAP_Q_MAX, &events);
+            /* I + T e_q: Q0.31 x Q3.28 = Q3.59 -> Q5.58 (one rounding shift,
+             * half an LSB of 2^-58 per step); |I| <= 2^60, no overflow. */
+            integ = alvap_q_sat64(ctl->integ + alvap_q_mulr(p->period, e_q, 1u),
+                                  ALVAP_Q_INTEG_MAX, &events);
             raw = gs_law(p, kc, e_q, integ, &law_events);
             if ((abs64(raw) > (int64_t)p->delta_limit) &&
-                (abs64((int64_t)integ) > abs64((int64_t)ctl->integ))) {
+                (abs64(integ) > abs64(ctl->integ))) {
                 integ = ctl->integ;
                 status |= ALVAP_STATUS_INTEGRATOR_HELD;
                 law_events = 0u;
@@ -139,7 +141,7 @@ int32_t alvap_gs_q_step(alvap_gs_q_t *ctl, const alvap_input_q_t *in,
         out->s = 0;
         out->e = e_q;
         out->bl_fraction = 0;
-        out->integrator = ctl->integ;
+        out->integrator = (int32_t)alvap_q_rshr(ctl->integ, ALVAP_Q_ACC_INTEG_FRAC - ALVAP_Q_INTEG_FRAC);
         out->status = status;
         out->sat_count = ctl->sat_count;
         out->reject_count = ctl->reject_count;

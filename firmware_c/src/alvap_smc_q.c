@@ -77,7 +77,7 @@ typedef struct {
     int64_t raw;
 } smc_law_t;
 
-static smc_law_t smc_law(const alvap_smc_q_params_t *p, int32_t integ,
+static smc_law_t smc_law(const alvap_smc_q_params_t *p, int64_t integ64,
                          int32_t e, int32_t de, int32_t qdot_c, int32_t q,
                          int32_t v_z, int32_t m_vz, int32_t m_q,
                          alvap_qrecip_t r, uint32_t *events)
@@ -87,6 +87,8 @@ static smc_law_t smc_law(const alvap_smc_q_params_t *p, int32_t integ,
     int64_t acc = 0;
     int64_t b = 0;
     int32_t num = 0;
+    /* The Q5.58 state rounded to Q2.29; within +-ALVAP_Q_INTEG_MAX it fits. */
+    const int32_t integ = (int32_t)alvap_q_rshr(integ64, ALVAP_Q_ACC_INTEG_FRAC - ALVAP_Q_INTEG_FRAC);
     /* eq. (17): s = de + K1 e + K2 int e, summed in Q4.27 */
     acc = alvap_q_rshr((int64_t)de, 1u) + alvap_q_mulr(p->k1, e, 27u) +
           alvap_q_mulr(p->k2, integ, 29u);
@@ -160,7 +162,7 @@ int32_t alvap_smc_q_step(alvap_smc_q_t *ctl, const alvap_input_q_t *in,
             const int32_t m_q = alvap_qtable_value(p->m_q, pos);
             const alvap_qrecip_t r = alvap_q_recip(alvap_qtable_value(p->m_delta, pos));
             int32_t de = 0;
-            int32_t integ = 0;
+            int64_t integ = 0;
             smc_law_t L;
             if (pos.clamped != 0u) {
                 status |= ALVAP_STATUS_TIME_CLAMPED;
@@ -170,12 +172,13 @@ int32_t alvap_smc_q_step(alvap_smc_q_t *ctl, const alvap_input_q_t *in,
                             ALVAP_Q_MAX, &events);
             de = alvap_q_sat(alvap_q_rshr((int64_t)q_c - (int64_t)q, 1u),
                              ALVAP_Q_MAX, &events);
-            /* I + T e: Q0.31 x Q4.27 = Q4.58 -> Q2.29 */
-            integ = alvap_q_sat((int64_t)ctl->integ + alvap_q_mulr(p->period, e, 29u),
-                                ALVAP_Q_MAX, &events);
+            /* I + T e: Q0.31 x Q4.27 = Q4.58 exactly, added to the Q5.58
+             * state; |T e| < 2^61 and |I| <= 2^60, so the sum cannot overflow. */
+            integ = alvap_q_sat64(ctl->integ + ((int64_t)p->period * (int64_t)e),
+                                  ALVAP_Q_INTEG_MAX, &events);
             L = smc_law(p, integ, e, de, qdot_c, q, v_z, m_vz, m_q, r, &law_events);
             if ((abs64(L.raw) > (int64_t)p->delta_limit) &&
-                (abs64((int64_t)integ) > abs64((int64_t)ctl->integ))) {
+                (abs64(integ) > abs64(ctl->integ))) {
                 /* Anti-windup: undo the step that grows |I| while saturated;
                  * only the committed pass's events are counted. */
                 integ = ctl->integ;
@@ -209,7 +212,7 @@ int32_t alvap_smc_q_step(alvap_smc_q_t *ctl, const alvap_input_q_t *in,
         out->s = s;
         out->e = e;
         out->bl_fraction = blf;
-        out->integrator = ctl->integ;
+        out->integrator = (int32_t)alvap_q_rshr(ctl->integ, ALVAP_Q_ACC_INTEG_FRAC - ALVAP_Q_INTEG_FRAC);
         out->status = status;
         out->sat_count = ctl->sat_count;
         out->reject_count = ctl->reject_count;

@@ -17,6 +17,11 @@
  *
  * Arithmetic rules (as CMSIS-DSP / libfixmath):
  *   - storage int32, every product in int64 (|a b| < 2^62, never overflows);
+ *     the one exception is the integrator state, an int64 accumulator (as
+ *     CMSIS arm_pid_q31 keeps a 64-bit accumulator): its increment T e is
+ *     ~1e-7 of full scale per step, and rounding it to 32 bits every step
+ *     biases the integral (measured: SNR 46 dB at 1 kHz); accumulating the
+ *     exact Q.58 product removes that bias. It is read out rounded to Q2.29;
  *   - rescaling by alvap_q_rshr(): round to nearest (add half an LSB, then
  *     floor), ties towards +inf;
  *   - every narrowing to int32 goes through the one saturating helper
@@ -47,7 +52,9 @@ extern "C" {
 /* internal signals and outputs                                             */
 #define ALVAP_Q_E_FRAC 27u      /**< SMC e=theta_c-theta Q4.27 +-16 rad     */
 #define ALVAP_Q_DE_FRAC 28u     /**< q_c-q (SMC de, GS e_q) Q3.28 +-8 rad/s */
-#define ALVAP_Q_INTEG_FRAC 29u  /**< integrators      Q2.29   +-4 rad s/rad */
+#define ALVAP_Q_INTEG_FRAC 29u  /**< integrator output Q2.29  +-4 rad s/rad */
+#define ALVAP_Q_ACC_INTEG_FRAC 58u /**< integrator state, int64 Q5.58, kept
+                                     within the Q2.29 range (+-4)           */
 #define ALVAP_Q_S_FRAC 27u      /**< SMC s            Q4.27   +-16 rad/s    */
 #define ALVAP_Q_BLF_FRAC 30u    /**< sat(s/eps)       Q1.30   [-1, 1]       */
 #define ALVAP_Q_NUM_FRAC 26u    /**< SMC numerator eq.(21) Q5.26 +-32 rad/s^2 */
@@ -133,25 +140,36 @@ uint32_t alvap_fixed_sizeof(uint32_t id);
 /* ---- the one saturating helper and the rounding shift ------------------ */
 
 /**
- * Saturate x to [-lim, +lim] (lim > 0). If x was outside, add 1 to *events
- * (events may not be NULL). Used for every narrowing to int32
- * (lim = ALVAP_Q_MAX), the input full-scale clip and the command limit.
- * Scaling and overflow: none; the result always fits int32. Cost: O(1).
+ * THE saturating helper: x clipped to [-lim, +lim] (lim > 0). If x was
+ * outside, add 1 to *events (events may not be NULL). Every saturation of
+ * the fixed-point code goes through it: narrowing to int32, the integrator
+ * range, the input full-scale clip and the command limit.
+ * Scaling and overflow: none (comparisons only). Cost: O(1).
  */
-static inline int32_t alvap_q_sat(int64_t x, int32_t lim, uint32_t *events)
+static inline int64_t alvap_q_sat64(int64_t x, int64_t lim, uint32_t *events)
 {
     int64_t y = x;
-    if (x > (int64_t)lim) {
-        y = (int64_t)lim;
+    if (x > lim) {
+        y = lim;
         (*events)++;
-    } else if (x < -(int64_t)lim) {
-        y = -(int64_t)lim;
+    } else if (x < -lim) {
+        y = -lim;
         (*events)++;
     } else {
         /* inside */
     }
-    return (int32_t)y;
+    return y;
 }
+
+/** alvap_q_sat64() narrowed to int32: the result always fits (|lim| <= 2^31-1). */
+static inline int32_t alvap_q_sat(int64_t x, int32_t lim, uint32_t *events)
+{
+    return (int32_t)alvap_q_sat64(x, (int64_t)lim, events);
+}
+
+/** Largest integrator state (Q5.58): the Q2.29 range, so that the rounded
+ *  Q2.29 read-out always fits int32. */
+#define ALVAP_Q_INTEG_MAX ((int64_t)ALVAP_Q_MAX << (ALVAP_Q_ACC_INTEG_FRAC - ALVAP_Q_INTEG_FRAC))
 
 /** floor(x / 2^sh), 0 <= sh <= 62, without shifting a negative value. */
 static inline int64_t alvap_q_asr(int64_t x, uint32_t sh)

@@ -4,7 +4,7 @@
  * float build (alvap_gs.h); formats in alvap_fixed.h.
  *
  *   e_q     = q_c - q                   Q3.28 rad/s (exact diff, rounded)
- *   I       = sat(I + T e_q)            Q2.29 rad
+ *   I       = sat(I + T e_q)            int64 Q5.58 rad
  *   u       = sat(Tc e_q + I)           Q4.27 rad
  *   delta   = Kc(t) u                   eq. (A.1), Q0.31 in int64
  *   delta_c = clip(delta, +-delta_limit)
@@ -41,7 +41,7 @@ typedef struct {
 /** One fixed GS instance. Treat as opaque. */
 typedef struct {
     alvap_gs_q_params_t p;
-    int32_t integ;        /**< I, Q2.29 rad                                 */
+    int64_t integ;        /**< I, int64 Q5.58 rad (|I| <= ALVAP_Q_INTEG_MAX) */
     int32_t last_delta;   /**< Q0.31 rad                                    */
     uint32_t sat_count;
     uint32_t reject_count;

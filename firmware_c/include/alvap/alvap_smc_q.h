@@ -5,7 +5,7 @@
  *
  *   e     = theta_c - theta                       Q4.27 rad (exact diff, rounded)
  *   de    = q_c - q                               Q3.28 rad/s
- *   I     = sat(I + T e)                          Q2.29 rad s
+ *   I     = sat(I + T e)                          int64 Q5.58 rad s, exact
  *   s     = sat(de + K1 e + K2 I)                 Q4.27, eq. (17)
  *   b     = clip(s (1/eps), -1, 1)                Q1.30, the law's sat(s/eps)
  *   N     = sat(qdot_c + K1 de + K2 e - M_VZ v_z - M_q q + rho b)  Q5.26
@@ -65,7 +65,7 @@ typedef struct {
 /** One fixed SMC instance. Treat as opaque. */
 typedef struct {
     alvap_smc_q_params_t p;
-    int32_t integ;        /**< I, Q2.29 rad s                               */
+    int64_t integ;        /**< I, int64 Q5.58 rad s (|I| <= ALVAP_Q_INTEG_MAX) */
     int32_t last_delta;   /**< last committed command, Q0.31 rad            */
     uint32_t sat_count;
     uint32_t reject_count;
