@@ -458,7 +458,7 @@ static void send_cmd(node_t *n)
     alvap_can_set(d, ALVAP_SIG_CMD_DELTAC, n->last_cmd);
     alvap_can_set_raw(d, ALVAP_SIG_CMD_CTLSTATUS, (int64_t)(n->ctl_status & 0xFFu));
     alvap_can_set_raw(d, ALVAP_SIG_CMD_CMDSTATE, (int64_t)n->cmd_state);
-    alvap_can_set_raw(d, ALVAP_SIG_CMD_CYCLE, (int64_t)(n->cycles & 0xFFFFu));
+    alvap_can_set_raw(d, ALVAP_SIG_CMD_CYCLE, (int64_t)(n->cycles & 0xFFFu));
     send_frame(n, ALVAP_CAN_MSG_CMD, d);
 }
 

@@ -109,29 +109,33 @@ def _batch_priority() -> None:
 
 # ---- node discovery ------------------------------------------------------------
 
-def node_path() -> Path:
-    """The node executable: ``ALVAP_NODE``, next to this package (installed),
-    ``ALVAP_LIB``'s build tree, or ``build/`` of a source checkout."""
+def node_path(name: str = "alvap_node") -> Path:
+    """The node executable (or another program of firmware_c/node, e.g. the
+    codec test driver ``alvap_can_codec``): ``ALVAP_NODE`` (for the node),
+    next to this package (installed), ``ALVAP_LIB``'s build tree, or
+    ``build/`` of a source checkout."""
     env = os.environ.get("ALVAP_NODE")
-    if env:
+    if env and name == "alvap_node":
         p = Path(env)
         if not (p.is_file() and os.access(p, os.X_OK)):
             raise CanError(f"ALVAP_NODE={env}: not an executable file")
         return p
-    cands = [Path(__file__).resolve().parent / "alvap_node"]
+    cands = [Path(__file__).resolve().parent / name]
+    if env:
+        cands.append(Path(env).parent / name)
     lib = os.environ.get("ALVAP_LIB")
     if lib:
         lp = Path(lib)
         base = lp if lp.is_dir() else lp.parent
-        cands += [base / "node" / "alvap_node", base / "firmware_c" / "node" / "alvap_node",
-                  base.parent / "node" / "alvap_node"]
+        cands += [base / "node" / name, base / "firmware_c" / "node" / name,
+                  base.parent / "node" / name]
     repo = Path(__file__).resolve().parents[2]
-    cands.append(repo / "build" / "firmware_c" / "node" / "alvap_node")
+    cands.append(repo / "build" / "firmware_c" / "node" / name)
     for c in cands:
         if c.is_file() and os.access(c, os.X_OK):
             return c
-    raise CanError("alvap_node not found: build it with CMake (target alvap_node) "
-                   "or set ALVAP_NODE to the executable")
+    raise CanError(f"{name} not found: build it with CMake (target {name}) "
+                   "or set ALVAP_NODE to the node executable")
 
 
 # ---- configuration -----------------------------------------------------------------

@@ -1,0 +1,114 @@
+"""Reference runs for the CAN equivalence checks: ctypes, closed loop, with
+the DBC quantization on the direct path, cached on disk.
+
+A reference is the recorded (quantized) controller inputs and the commands of
+``harness.runner.run(setup, ctypes backend, input_filter=quantize_input,
+output_filter=quantize_output)``. In an emulated VM such a run is about 30x
+slower than on the host, so ``.ci/can-in-vm.sh`` computes the references on
+the host first (``python -m harness.canbus.refcache DIR``) and the tests in
+the VM read them. The cache key hashes everything the numbers depend on (run
+config, tuning and vehicle files, DBC, shared library, Python sources of the
+harness and plant), so a stale entry is never used.
+
+    python -m harness.canbus.refcache DIR [--duration S]
+"""
+
+from __future__ import annotations
+
+import argparse
+import hashlib
+import os
+from pathlib import Path
+
+import numpy as np
+
+from harness.backend import ControllerInput
+
+FIELDS = ("t_s", "q_c", "qdot_c", "theta_c", "q", "theta", "v_z")
+#: The full-flight equivalence matrix (case, controller, arithmetic).
+CASES = ("nominal", "gust")
+CONTROLLERS = ("smc", "gs")
+ARITHS = ("float", "fixed")
+
+
+def case_path(case: str) -> Path:
+    return Path(__file__).resolve().parents[1] / "data" / "cases" / f"{case}.toml"
+
+
+def _key(case: str, controller: str, arith: str, duration: float | None) -> str:
+    from harness import clib
+
+    h = hashlib.sha256()
+    h.update(f"{case}|{controller}|{arith}|{duration!r}|v1".encode())
+    root = Path(__file__).resolve().parents[2]
+    files = [case_path(case), Path(__file__).with_name("alvap.dbc"), clib.library_path()]
+    for pkg in ("harness", "pysim"):
+        base = root / pkg
+        files += sorted(p for p in base.rglob("*") if p.suffix in (".py", ".toml", ".csv"))
+    for f in files:
+        if f.is_file():
+            h.update(f.name.encode())
+            h.update(f.read_bytes())
+    return h.hexdigest()[:20]
+
+
+def compute(case: str, controller: str, arith: str,
+            duration: float | None = None) -> tuple[list[ControllerInput], np.ndarray]:
+    """Fly the ctypes reference now: (quantized inputs, delta_c per cycle)."""
+    from harness.config import load_run_config
+    from harness.runner import Setup, make_backend, run
+
+    from .backend import quantize_input, quantize_output
+
+    cfg = load_run_config(case_path(case)).with_(controller=controller, arithmetic=arith)
+    if duration is not None:
+        cfg = cfg.with_(duration_s=float(duration))
+    setup = Setup.from_config(cfg)
+    backend = make_backend(cfg, setup.tuning, setup.vehicle)
+    try:
+        rec = run(setup, backend, input_filter=quantize_input, output_filter=quantize_output)
+    finally:
+        backend.close()
+    inputs = [quantize_input(i) for i in rec.inputs()]
+    return inputs, np.asarray(rec["delta_c"], dtype=float)
+
+
+def reference(case: str, controller: str, arith: str, duration: float | None = None,
+              cache_dir: str | Path | None = None) -> tuple[list[ControllerInput], np.ndarray]:
+    """Cached :func:`compute` (``cache_dir`` or ``ALVAP_CAN_REFCACHE``; none: no cache)."""
+    d = cache_dir if cache_dir is not None else os.environ.get("ALVAP_CAN_REFCACHE")
+    path = None
+    if d:
+        path = Path(d) / f"ref_{case}_{controller}_{arith}_{_key(case, controller, arith, duration)}.npz"
+        if path.is_file():
+            z = np.load(path)
+            x = z["inputs"]
+            return [ControllerInput(*map(float, row)) for row in x], z["delta_c"]
+    inputs, delta = compute(case, controller, arith, duration)
+    if path is not None:
+        try:
+            path.parent.mkdir(parents=True, exist_ok=True)
+            arr = np.array([[getattr(i, f) for f in FIELDS] for i in inputs], dtype=float)
+            tmp = path.with_suffix(".tmp.npz")
+            np.savez(tmp, inputs=arr, delta_c=delta)
+            os.replace(tmp, path)
+        except OSError:
+            pass
+    return inputs, delta
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(prog="python -m harness.canbus.refcache",
+                                 description="Precompute the CAN equivalence references.")
+    ap.add_argument("dir", type=Path)
+    ap.add_argument("--duration", type=float, default=None)
+    args = ap.parse_args(argv)
+    for case in CASES:
+        for ctl in CONTROLLERS:
+            for ar in ARITHS:
+                reference(case, ctl, ar, args.duration, args.dir)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

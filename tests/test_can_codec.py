@@ -1,0 +1,458 @@
+"""CAN message set, codec, E2E, C pack/unpack, parameter file, bus load, CLI:
+everything that needs no CAN interface (runs on every host)."""
+
+from __future__ import annotations
+
+import math
+import random
+import struct
+import subprocess
+import zlib
+from pathlib import Path
+
+import cantools
+import can
+import pytest
+
+from harness.backend import ControllerInput, ControllerOutput
+from harness.canbus import busload, gen_c, paramfile
+from harness.canbus.backend import (CanConfig, CanError, node_path, quantize_input,
+                                    quantize_output)
+from harness.canbus.canlog import FrameLog, read_candump
+from harness.canbus.codec import (CMD, DBC_PATH, INPUT_FRAMES, INPUT_SIGNALS, Codec,
+                                  CounterCheck, crc8_j1850, crc8_j1850_bitwise, e2e_crc)
+from harness.canbus.faults import FaultConfig, FaultConfigError, FaultInjector
+
+REPO = Path(__file__).resolve().parents[1]
+NODE_DIR = REPO / "firmware_c" / "node"
+
+
+@pytest.fixture(scope="module")
+def codec() -> Codec:
+    return Codec()
+
+
+def _tool(name: str) -> Path:
+    try:
+        return node_path(name)
+    except CanError as exc:
+        pytest.skip(f"{exc} (configure and build the CMake tree first)")
+
+
+# ---- the DBC ---------------------------------------------------------------------
+
+def test_dbc_is_classic_can_8_byte_11_bit_with_scaled_ranged_signals() -> None:
+    db = cantools.database.load_file(str(DBC_PATH), strict=True)
+    assert len(db.messages) == 8
+    for m in db.messages:
+        assert not m.is_extended_frame and m.frame_id <= 0x7FF and m.length == 8
+        assert m.cycle_time in (10, 100)
+        names = [s.name for s in m.signals]
+        assert names[:2] == ["Crc", "Counter"]
+        for s in m.signals:
+            assert s.minimum is not None and s.maximum is not None
+            assert s.start + s.length <= 64
+    ids = [m.frame_id for m in db.messages]
+    assert len(set(ids)) == len(ids)
+    # the command has the highest priority on the bus
+    assert min(ids) == db.get_message_by_name(CMD).frame_id
+
+
+def test_dbc_resolution_is_far_below_control_errors(codec: Codec) -> None:
+    # Nominal-flight pitch-rate error is ~1e-5 rad/s RMS, pitch-angle error
+    # ~1e-4 rad, commands ~1e-3 rad: the LSBs below are >= 100x smaller.
+    lsb = {(m, s): codec.message(m).get_signal_by_name(s).scale
+           for m, s in INPUT_SIGNALS.values()}
+    assert lsb[("ALVAP_SENS_RATE", "Q")] <= 1e-7
+    assert lsb[("ALVAP_GUID_A", "QC")] <= 1e-7
+    assert lsb[("ALVAP_SENS_ATT", "Theta")] <= 1e-7
+    assert lsb[("ALVAP_GUID_B", "ThetaC")] <= 1e-7
+    assert codec.message(CMD).get_signal_by_name("DeltaC").scale <= 1e-7
+
+
+def test_generated_c_tables_match_the_dbc() -> None:
+    header, source = gen_c.generate()
+    assert (NODE_DIR / gen_c.HEADER_NAME).read_text() == header, \
+        "regenerate: python -m harness.canbus.gen_c firmware_c/node"
+    assert (NODE_DIR / gen_c.SOURCE_NAME).read_text() == source
+
+
+# ---- CRC and E2E -------------------------------------------------------------------
+
+def test_crc8_j1850_check_value() -> None:
+    # Published check value of CRC-8/SAE-J1850 (poly 0x1D, init/xorout 0xFF).
+    assert crc8_j1850(b"123456789") == 0x4B
+    assert crc8_j1850_bitwise(b"123456789") == 0x4B
+    # AUTOSAR CRC library spec examples for Crc_CalculateCRC8 (SAE J1850).
+    assert crc8_j1850(bytes([0, 0, 0, 0])) == 0x59
+    assert crc8_j1850(bytes([0xF2, 0x01, 0x83])) == 0x37
+    assert crc8_j1850(bytes([0x0F, 0xAA, 0x00, 0x55])) == 0x79
+    assert crc8_j1850(bytes([0xFF, 0xFF, 0xFF, 0xFF])) == 0x74
+
+
+def test_crc8_table_equals_bitwise_definition() -> None:
+    rng = random.Random(7)
+    for _ in range(500):
+        data = bytes(rng.randrange(256) for _ in range(rng.randrange(0, 20)))
+        assert crc8_j1850(data) == crc8_j1850_bitwise(data)
+
+
+def test_e2e_crc_covers_the_frame_id_and_every_data_byte(codec: Codec) -> None:
+    data = codec.encode("ALVAP_SENS_RATE", {"Q": 0.01, "VZ": 1.5}, 3)
+    fid = codec.frame_id("ALVAP_SENS_RATE")
+    assert data[0] == crc8_j1850(bytes([fid & 0xFF, fid >> 8]) + data[1:])
+    assert codec.check(fid, data) is None
+    assert codec.check(fid + 1, data) == "crc"  # same bytes under another ID
+    for i in range(1, 8):
+        for bit in range(8):
+            bad = bytearray(data)
+            bad[i] ^= 1 << bit
+            assert codec.check(fid, bytes(bad)) == "crc"
+
+
+def test_counter_check_accepts_advance_rejects_repeat_and_stale() -> None:
+    c = CounterCheck()
+    assert c.accept(5) is None
+    assert c.accept(5) == "repeat"
+    assert c.accept(4) == "stale"
+    assert c.accept(6) is None
+    assert c.accept(13) is None          # +7: lost frames are tolerated
+    assert c.accept(13 + 8 - 16) == "stale"  # +8 is treated as behind
+    c.resync()
+    assert c.accept(2) is None
+
+
+# ---- Python codec against cantools ---------------------------------------------------
+
+def test_fast_pack_unpack_equals_cantools_over_random_raw_values(codec: Codec) -> None:
+    rng = random.Random(11)
+    for m in codec.db.messages:
+        for _ in range(300):
+            raws = {s.name: (rng.randrange(-(1 << (s.length - 1)), 1 << (s.length - 1))
+                             if s.is_signed else rng.randrange(0, 1 << s.length))
+                    for s in m.signals}
+            data = codec.encode_raw(m.name, {k: v for k, v in raws.items()
+                                             if k not in ("Crc", "Counter")}, raws["Counter"])
+            ref = m.encode({**raws, "Crc": data[0]}, scaling=False, strict=False)
+            assert data == ref
+            dec = m.decode(data, decode_choices=False, scaling=False)
+            assert codec.decode_raw(m.frame_id, data) == {k: int(v) for k, v in dec.items()}
+
+
+def test_scaled_encode_equals_cantools_strict_encode(codec: Codec) -> None:
+    rng = random.Random(3)
+    for name in INPUT_FRAMES:
+        m = codec.message(name)
+        for _ in range(300):
+            vals = {s.name: rng.uniform(s.minimum, s.maximum) for s in m.signals
+                    if s.name not in ("Crc", "Counter")}
+            data = codec.encode(name, vals, 9)
+            ref = bytearray(m.encode({**vals, "Crc": 0, "Counter": 9}, strict=True))
+            ref[0] = e2e_crc(m.frame_id, bytes(ref))
+            assert data == bytes(ref)
+            back = m.decode(data, decode_choices=False)
+            for k in vals:
+                assert codec.decode(m.frame_id, data)[k] == back[k]
+
+
+def test_out_of_range_values_saturate_and_nonfinite_is_the_sentinel(codec: Codec) -> None:
+    fid = codec.frame_id("ALVAP_SENS_RATE")
+    d = codec.decode(fid, codec.encode("ALVAP_SENS_RATE", {"Q": 5.0, "VZ": -1e9}, 0))
+    assert d["Q"] == pytest.approx(0.8) and d["VZ"] == pytest.approx(-800.0)
+    d = codec.decode(fid, codec.encode("ALVAP_SENS_RATE", {"Q": math.nan, "VZ": math.inf}, 0))
+    assert math.isnan(d["Q"]) and math.isnan(d["VZ"])
+    raw = codec.decode_raw(fid, codec.encode("ALVAP_SENS_RATE", {"Q": math.nan}, 0))
+    assert raw["Q"] == -(1 << 23)
+    beyond = codec.encode_raw("ALVAP_SENS_RATE", {"Q": 8_000_001}, 0)
+    assert codec.check(fid, beyond) == "range"
+    assert codec.check(fid, beyond[:7]) == "dlc"
+
+
+def test_quantizers_round_to_the_dbc_lsb() -> None:
+    inp = ControllerInput(12.34567, 0.0123456789, -0.00123456789, 1.23456789123,
+                          0.0123456749, 1.2345678949, 3.1415926)
+    q = quantize_input(inp)
+    assert q.t_s == pytest.approx(12.3457, abs=1e-12)
+    assert q.q_c == pytest.approx(0.0123457, abs=1e-15)
+    assert q.q == pytest.approx(0.0123457, abs=1e-15)
+    assert q.theta == pytest.approx(1.2345679, abs=1e-15)
+    assert q.v_z == pytest.approx(3.1416, abs=1e-12)
+    out = quantize_output(ControllerOutput(delta_c=0.012345678, status=3))
+    assert out.delta_c == pytest.approx(0.0123457, abs=1e-15) and out.status == 3
+
+
+# ---- the C codec against cantools ----------------------------------------------------
+
+def _c_codec(lines: list[str]) -> list[str]:
+    exe = _tool("alvap_can_codec")
+    r = subprocess.run([str(exe)], input="\n".join(lines) + "\n", capture_output=True,
+                       text=True, check=True, timeout=120)
+    return r.stdout.splitlines()
+
+
+def test_c_encode_equals_cantools_over_many_random_values(codec: Codec) -> None:
+    rng = random.Random(2024)
+    cases, expect = [], []
+    for m in codec.db.messages:
+        sigs = [s for s in m.signals if s.name not in ("Crc", "Counter")]
+        for _ in range(400):
+            ctr = rng.randrange(16)
+            vals = []
+            for s in sigs:
+                lo, hi = s.minimum, s.maximum
+                r = rng.random()
+                if r < 0.05:
+                    v = lo - abs(hi - lo)  # beyond range: saturates
+                elif r < 0.1:
+                    v = hi + abs(hi - lo)
+                elif r < 0.13 and s.is_signed:
+                    v = math.nan
+                elif s.scale == 1:
+                    v = float(rng.randint(int(lo), int(hi)))
+                else:
+                    v = rng.uniform(lo, hi)
+                vals.append(v)
+            cases.append(f"E 0x{m.frame_id:X} {ctr} " + " ".join(repr(v) for v in vals))
+            expect.append(codec.encode(m.name, dict(zip([s.name for s in sigs], vals)),
+                                       ctr).hex())
+    got = _c_codec(cases)
+    assert got == expect
+
+
+def test_c_decode_equals_cantools_bit_for_bit(codec: Codec) -> None:
+    rng = random.Random(99)
+    cases, frames = [], []
+    for m in codec.db.messages:
+        for _ in range(300):
+            data = bytes(rng.randrange(256) for _ in range(8))
+            if rng.random() < 0.5:  # valid CRC half the time
+                data = bytes([e2e_crc(m.frame_id, data)]) + data[1:]
+            cases.append(f"D 0x{m.frame_id:X} {data.hex()}")
+            frames.append((m, data))
+    got = _c_codec(cases)
+    codes = {None: "0", "dlc": "-2", "crc": "-3", "range": "-4"}
+    for line, (m, data) in zip(got, frames):
+        parts = line.split()
+        raws = m.decode(data, decode_choices=False, scaling=False)
+        vals = codec.decode(m.frame_id, data)
+        for k, s in enumerate(m.signals):
+            assert int(parts[2 * k]) == raws[s.name]
+            c_val = float(parts[2 * k + 1])
+            if math.isnan(vals[s.name]):
+                assert math.isnan(c_val)
+            else:
+                assert c_val == vals[s.name]  # %.17g round-trips a double exactly
+        assert parts[-1] == codes[codec.check(m.frame_id, data)]
+
+
+def test_c_crcs_match_python_and_zlib() -> None:
+    rng = random.Random(5)
+    blobs = [b"123456789"] + [bytes(rng.randrange(256) for _ in range(rng.randrange(1, 60)))
+                              for _ in range(100)]
+    got = _c_codec([f"C {b.hex()}" for b in blobs] + [f"R {b.hex()}" for b in blobs])
+    assert got[0] == "4b"
+    assert got[: len(blobs)] == [f"{crc8_j1850(b):02x}" for b in blobs]
+    assert got[len(blobs)] == "cbf43926"
+    assert got[len(blobs):] == [f"{zlib.crc32(b):08x}" for b in blobs]
+
+
+# ---- parameter file -------------------------------------------------------------------
+
+def _smc_params() -> paramfile.NodeParams:
+    return paramfile.make("smc", "float",
+                          {"period_s": 0.01, "k1": 1.0, "k2": 1.0, "rho": 0.6, "eps": 0.04,
+                           "delta_limit": 0.087},
+                          {"t_s": [0.0, 50.0, 120.0], "m_vz": [0.001, 0.002, 0.001],
+                           "m_q": [-0.01, -0.02, -0.01], "m_delta": [2.0, 5.0, 1.0]})
+
+
+def test_param_file_layout_and_crc_are_as_documented(tmp_path: Path) -> None:
+    p = paramfile.write(tmp_path / "p.bin", _smc_params())
+    img = p.read_bytes()
+    assert img[:4] == b"ALVP"
+    assert struct.unpack_from("<HBBI", img, 4) == (1, 0, 0, 6 * 4 + 4 + 4 * 3 * 4)
+    assert struct.unpack_from("<I", img, len(img) - 4)[0] == zlib.crc32(img[:-4])
+    assert struct.unpack_from("<f", img, 12)[0] == pytest.approx(0.01)
+    back = paramfile.read(p)
+    assert back.controller == "smc" and back.tables["m_delta"] == (2.0, 5.0, 1.0)
+
+
+@pytest.mark.parametrize("damage, reason", [
+    (lambda b: b[:10], "too short"),
+    (lambda b: b"XXXX" + b[4:], "bad magic"),
+    (lambda b: b[:4] + b"\x02\x00" + b[6:], "format version 2"),
+    (lambda b: b[:20] + bytes([b[20] ^ 1]) + b[21:], "CRC-32 mismatch"),
+    (lambda b: b[:-8] + b[-4:], "does not match file size"),
+])
+def test_node_refuses_bad_param_files_with_one_line(tmp_path: Path, damage, reason: str) -> None:
+    node = _tool("alvap_node")
+    good = paramfile.encode(_smc_params())
+    f = tmp_path / "bad.bin"
+    f.write_bytes(damage(good))
+    r = subprocess.run([str(node), "--params", str(f)], capture_output=True, text=True,
+                       timeout=30)
+    assert r.returncode == 2
+    lines = r.stderr.strip().splitlines()
+    assert len(lines) == 1 and "parameter file refused" in lines[0] and reason in lines[0]
+    with pytest.raises(paramfile.ParamFileError):
+        paramfile.decode(damage(good))
+
+
+def test_node_refuses_missing_mismatched_or_invalid_params(tmp_path: Path) -> None:
+    node = _tool("alvap_node")
+    f = paramfile.write(tmp_path / "p.bin", _smc_params())
+    cases = [
+        (["--params", str(tmp_path / "none.bin")], "cannot open"),
+        (["--params", str(f), "--controller", "gs"], "it is for smc"),
+        (["--params", str(f), "--arith", "fixed"], "float arithmetic"),
+        (["--params", str(f), "--mode", "fast"], "--mode must be"),
+        (["--bogus"], "unknown option"),
+        ([], "--params FILE is required"),
+    ]
+    bad = _smc_params()
+    bad.tables["m_delta"] = (2.0, -1.0, 1.0)  # M_delta changes sign: init refuses
+    cases.append((["--params", str(paramfile.write(tmp_path / "s.bin", bad))], "error -6"))
+    for args, reason in cases:
+        r = subprocess.run([str(node), *args], capture_output=True, text=True, timeout=30)
+        assert r.returncode == 2, args
+        lines = r.stderr.strip().splitlines()
+        assert len(lines) == 1 and reason in lines[0], (args, r.stderr)
+
+
+def test_param_writer_rejects_bad_sets() -> None:
+    p = _smc_params()
+    with pytest.raises(paramfile.ParamFileError, match="table size"):
+        paramfile.encode(paramfile.make("smc", "float", p.scalars,
+                                        {k: v[:1] for k, v in p.tables.items()}))
+    with pytest.raises(paramfile.ParamFileError, match="unknown controller"):
+        paramfile.encode(paramfile.make("pid", "float", p.scalars, p.tables))
+    with pytest.raises(paramfile.ParamFileError, match="different lengths"):
+        paramfile.encode(paramfile.make("smc", "float", p.scalars,
+                                        {**p.tables, "m_q": (0.0, 0.0)}))
+
+
+# ---- bus load ---------------------------------------------------------------------
+
+def test_frame_bits_nominal_and_worst_case_stuffing() -> None:
+    # 8-byte standard frame: 111 bits incl. 3-bit intermission; worst-case
+    # stuffing adds floor((34 + 64 - 1) / 4) = 24 bits (Davis et al. 2007).
+    assert busload.frame_bits(8, False) == 111
+    assert busload.frame_bits(8, True) == 135
+    assert busload.frame_bits(0, True) == 47 + 8
+
+
+def test_bus_load_at_default_rate() -> None:
+    r = busload.bus_load(100.0, 10)
+    # 5 frames per 100 Hz cycle + 3 status frames at 10 Hz = 530 frames/s
+    assert r["frames_per_s"] == pytest.approx(530.0)
+    assert r["nominal_bps"] == pytest.approx(530 * 111)
+    assert r["worst_bps"] == pytest.approx(530 * 135)
+    assert r["load"][500_000]["worst"] == pytest.approx(530 * 135 / 500_000)
+    assert r["load"][1_000_000]["nominal"] == pytest.approx(0.05883)
+
+
+# ---- logs, faults, config -------------------------------------------------------------
+
+def test_frame_log_is_candump_format_readable_by_python_can(tmp_path: Path,
+                                                           codec: Codec) -> None:
+    log = FrameLog(tmp_path, "vcan0", codec)
+    frames = [(codec.frame_id(n), codec.encode(n, {}, k)) for k, n in enumerate(INPUT_FRAMES)]
+    frames.append((0x123, b"\x01\x02"))
+    for k, (fid, data) in enumerate(frames):
+        log.add(can.Message(timestamp=1000.0 + k * 0.001, arbitration_id=fid, data=data,
+                            is_extended_id=False), "tx")
+    log.close()
+    text = (tmp_path / "frames.log").read_text().splitlines()
+    assert text[0] == f"(1000.000000) vcan0 100#{frames[0][1].hex().upper()}"
+    assert read_candump(tmp_path / "frames.log") == frames
+    rows = (tmp_path / "frames.csv").read_text().splitlines()
+    assert rows[0].startswith("time_s,dir,id,name") and len(rows) == 1 + len(frames)
+    assert ",ALVAP_SENS_RATE,8," in rows[1] and "Q=0" in rows[1]
+
+
+def test_fault_config_validation_names_the_key() -> None:
+    with pytest.raises(FaultConfigError, match="faults.drop"):
+        FaultConfig(drop=1.5)
+    with pytest.raises(FaultConfigError, match="unknown key"):
+        FaultConfig.from_dict({"dorp": 0.1})
+    with pytest.raises(FaultConfigError, match="garbage_per_cycle"):
+        FaultConfig(garbage_per_cycle=-1)
+
+
+def test_garbage_frames_never_use_the_flight_computer_ids() -> None:
+    fc = {0xA0, 0x300, 0x301, 0x302}
+    inj = FaultInjector(FaultConfig(garbage_per_cycle=5.0, seed=3), fc)
+    n = sum(inj.n_garbage() for _ in range(2000))
+    assert 9000 < n < 11000  # Poisson mean 5 per cycle
+    for _ in range(3000):
+        fid, data = inj.garbage_frame()
+        assert fid not in fc and 0 <= fid <= 0x7FF and len(data) <= 8
+
+
+def test_can_config_rejects_bad_values() -> None:
+    with pytest.raises(CanError, match="lockstep or realtime"):
+        CanConfig(mode="fast")
+    with pytest.raises(CanError, match="safe_ms"):
+        CanConfig(hold_ms=50, safe_ms=10)
+    with pytest.raises(CanError, match="unknown key"):
+        CanConfig.from_dict({"chanel": "vcan0"})
+
+
+# ---- CLI --------------------------------------------------------------------------
+
+def _cli(*args: str) -> subprocess.CompletedProcess[str]:
+    import sys
+
+    return subprocess.run([sys.executable, "-m", "harness.canbus.cli", *args],
+                          capture_output=True, text=True, timeout=120, cwd=REPO)
+
+
+def test_cli_busload_prints_the_table() -> None:
+    r = _cli("can", "busload")
+    assert r.returncode == 0
+    assert "530 frames/s" in r.stdout and "500 kbit/s: 11.8 % nominal, 14.3 %" in r.stdout
+
+
+def test_cli_errors_are_one_line_exit_2(tmp_path: Path) -> None:
+    bad = tmp_path / "bad.toml"
+    bad.write_text('[run]\ncontroller = "smc"\n[can]\nmode = "fast"\n')
+    for args in (["can", "run", str(tmp_path / "missing.toml")], ["can", "run", str(bad)],
+                 ["can", "busload", "--rate-hz", "-5"], ["vcan", "vm"]):
+        r = _cli(*args)
+        assert r.returncode == 2, (args, r.stderr)
+        lines = r.stderr.strip().splitlines()
+        assert len(lines) == 1 and lines[0].startswith("alvap: error:"), (args, r.stderr)
+        assert "Traceback" not in r.stderr
+
+
+def test_vm_command_creates_vcan_and_keeps_the_environment(monkeypatch) -> None:
+    from harness.canbus import vcan
+
+    monkeypatch.setattr(vcan.shutil, "which", lambda name: f"/usr/bin/{name}")
+    monkeypatch.setattr(vcan, "find_kernel", lambda k=None: Path("/boot/vmlinuz-x"))
+    argv = vcan.vm_command(["pytest", "-m", "can"], rwdirs=["/tmp/out"])
+    assert argv[:5] == ["/usr/bin/vng", "--run", "/boot/vmlinuz-x", "--user", "root"]
+    assert "--disable-kvm" in argv and "/tmp/out" in argv
+    inner = argv[-1]
+    assert "modprobe vcan && ip link add dev vcan0 type vcan && ip link set up vcan0" in inner
+    assert inner.endswith("pytest -m can") and "export PATH=" in inner
+
+
+def test_vcan_up_explains_missing_root(monkeypatch) -> None:
+    from harness.canbus import vcan
+
+    monkeypatch.setattr(vcan, "have_interface", lambda name="vcan0": False)
+    monkeypatch.setattr(vcan.os, "geteuid", lambda: 1000)
+    with pytest.raises(vcan.VcanError, match="needs root"):
+        vcan.vcan_up()
+
+
+def test_vcan_up_explains_missing_module(monkeypatch) -> None:
+    from harness.canbus import vcan
+
+    monkeypatch.setattr(vcan, "have_interface", lambda name="vcan0": False)
+    monkeypatch.setattr(vcan.os, "geteuid", lambda: 0)
+    monkeypatch.setattr(vcan, "_run", lambda argv: subprocess.CompletedProcess(
+        argv, 1, "", "modprobe: FATAL: Module vcan not found in directory /lib/modules/x"))
+    with pytest.raises(vcan.VcanError, match="module vcan not available.*vcan vm"):
+        vcan.vcan_up()
