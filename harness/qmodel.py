@@ -229,8 +229,9 @@ class SmcQModel(_QModel):
         r = recip(interp(p.m_delta, i, frac))
         e = ev.sat(rescale(x["theta_c"] - x["theta"], F["ANGLE"], F["E"]))
         de = ev.sat(rescale(x["q_c"] - x["q"], F["RATE"], F["DE"]))
-        integ = ev.sat(self.integ + mul(p.period, F["PERIOD"], e, F["E"], F["ACC_INTEG"]),
-                       IMAX)
+        # The integrator takes T times the unrounded difference (Q.ANGLE).
+        integ = ev.sat(self.integ + mul(p.period, F["PERIOD"], x["theta_c"] - x["theta"],
+                                        F["ANGLE"], F["ACC_INTEG"]), IMAX)
         lev = Counter()
         s, b, raw = self._law(integ, e, de, x, m_vz, m_q, r, lev)
         if abs(raw) > p.delta_limit and abs(integ) > abs(self.integ):
@@ -275,8 +276,8 @@ class GsQModel(_QModel):
             status |= STATUS_TIME_CLAMPED
         kc = interp(p.kc, i, frac)
         e_q = ev.sat(rescale(x["q_c"] - x["q"], F["RATE"], F["DE"]))
-        integ = ev.sat(self.integ + mul(p.period, F["PERIOD"], e_q, F["DE"], F["ACC_INTEG"]),
-                       IMAX)
+        integ = ev.sat(self.integ + mul(p.period, F["PERIOD"], x["q_c"] - x["q"],
+                                        F["RATE"], F["ACC_INTEG"]), IMAX)
         lev = Counter()
         raw = self._law(kc, e_q, integ, lev)
         if abs(raw) > p.delta_limit and abs(integ) > abs(self.integ):

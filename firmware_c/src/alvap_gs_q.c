@@ -108,9 +108,12 @@ int32_t alvap_gs_q_step(alvap_gs_q_t *ctl, const alvap_input_q_t *in,
             /* Q2.29 - Q2.29 -> Q3.28; |.| <= 2 FS, never saturates. */
             e_q = alvap_q_sat(alvap_q_rshr((int64_t)q_c - (int64_t)q, 1u),
                               ALVAP_Q_MAX, &events);
-            /* I + T e_q: Q0.31 x Q3.28 = Q3.59 -> Q5.58 (one rounding shift,
-             * half an LSB of 2^-58 per step); |I| <= 2^60, no overflow. */
-            integ = alvap_q_sat64(ctl->integ + alvap_q_mulr(p->period, e_q, 1u),
+            /* I + T e_q from the unrounded difference (see alvap_smc_q.c):
+             * Q0.31 x Q2.29 = Q2.60 -> Q5.58; |q_c - q| <= 2^31 after the
+             * clip, |T e_q| < 2^62, |I| <= 2^60: no overflow. */
+            integ = alvap_q_sat64(ctl->integ + alvap_q_rshr((int64_t)p->period *
+                                                                ((int64_t)q_c - (int64_t)q),
+                                                            2u),
                                   ALVAP_Q_INTEG_MAX, &events);
             raw = gs_law(p, kc, e_q, integ, &law_events);
             if ((abs64(raw) > (int64_t)p->delta_limit) &&

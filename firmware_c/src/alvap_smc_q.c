@@ -172,9 +172,13 @@ int32_t alvap_smc_q_step(alvap_smc_q_t *ctl, const alvap_input_q_t *in,
                             ALVAP_Q_MAX, &events);
             de = alvap_q_sat(alvap_q_rshr((int64_t)q_c - (int64_t)q, 1u),
                              ALVAP_Q_MAX, &events);
-            /* I + T e: Q0.31 x Q4.27 = Q4.58 exactly, added to the Q5.58
-             * state; |T e| < 2^61 and |I| <= 2^60, so the sum cannot overflow. */
-            integ = alvap_q_sat64(ctl->integ + ((int64_t)p->period * (int64_t)e),
+            /* I + T e from the unrounded difference: rounding e to Q4.27
+             * first would integrate a slowly varying (hence biased) rounding
+             * error. Q0.31 x Q3.28 = Q3.59 -> Q5.58; |theta_c - theta| <= 2^31
+             * after the clip, so |T e| < 2^62; |I| <= 2^60: no overflow. */
+            integ = alvap_q_sat64(ctl->integ + alvap_q_rshr((int64_t)p->period *
+                                                                ((int64_t)theta_c - (int64_t)theta),
+                                                            1u),
                                   ALVAP_Q_INTEG_MAX, &events);
             L = smc_law(p, integ, e, de, qdot_c, q, v_z, m_vz, m_q, r, &law_events);
             if ((abs64(L.raw) > (int64_t)p->delta_limit) &&

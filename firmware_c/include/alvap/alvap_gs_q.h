@@ -4,7 +4,7 @@
  * float build (alvap_gs.h); formats in alvap_fixed.h.
  *
  *   e_q     = q_c - q                   Q3.28 rad/s (exact diff, rounded)
- *   I       = sat(I + T e_q)            int64 Q5.58 rad
+ *   I       = sat(I + T (q_c - q))      int64 Q5.58 rad
  *   u       = sat(Tc e_q + I)           Q4.27 rad
  *   delta   = Kc(t) u                   eq. (A.1), Q0.31 in int64
  *   delta_c = clip(delta, +-delta_limit)

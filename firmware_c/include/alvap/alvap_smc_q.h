@@ -5,7 +5,7 @@
  *
  *   e     = theta_c - theta                       Q4.27 rad (exact diff, rounded)
  *   de    = q_c - q                               Q3.28 rad/s
- *   I     = sat(I + T e)                          int64 Q5.58 rad s, exact
+ *   I     = sat(I + T (theta_c - theta))          int64 Q5.58 rad s
  *   s     = sat(de + K1 e + K2 I)                 Q4.27, eq. (17)
  *   b     = clip(s (1/eps), -1, 1)                Q1.30, the law's sat(s/eps)
  *   N     = sat(qdot_c + K1 de + K2 e - M_VZ v_z - M_q q + rho b)  Q5.26
