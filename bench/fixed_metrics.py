@@ -30,9 +30,9 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from harness import fixed  # noqa: E402
-from harness.params import gs_tables, load_tuning, smc_tables  # noqa: E402
-from pysim.vehicle import load_vehicle  # noqa: E402
+from harness import fixed
+from harness.params import gs_tables, load_tuning, smc_tables
+from pysim.vehicle import load_vehicle
 
 FW = ROOT / "firmware_c"
 SRC = FW / "src"
@@ -45,11 +45,11 @@ STEPS = [("SMC float", "smc", "alvap_smc_step"), ("GS float", "gs", "alvap_gs_st
          ("SMC fixed", "smc_q", "alvap_smc_q_step"), ("GS fixed", "gs_q", "alvap_gs_q_step")]
 
 
-def _arr(vals) -> str:  # noqa: ANN001
+def _arr(vals) -> str:
     return "{" + ", ".join(str(v) for v in vals) + "}"
 
 
-def _farr(vals) -> str:  # noqa: ANN001
+def _farr(vals) -> str:
     return "{" + ", ".join(f"{float(v)!r}f" for v in vals) + "}"
 
 
@@ -117,7 +117,7 @@ def callgrind(tmp: Path, steps: int) -> list[str]:
         subprocess.run([vg, "--tool=callgrind", f"--toggle-collect={fn}",
                         f"--callgrind-out-file={out}", str(exe), arg, str(steps)],
                        check=True, capture_output=True)
-        m = re.search(r"^(?:summary|totals):\s+(\d+)", out.read_text(), re.M)
+        m = re.search(r"^(?:summary|totals):\s+(\d+)", out.read_text(), re.MULTILINE)
         ir = int(m.group(1)) if m else 0
         lines.append(f"{label:10s} {fn:18s} {ir / steps:8.1f} Ir/step  (total {ir} Ir)")
     return lines

@@ -28,9 +28,9 @@ import io
 import math
 import os
 import tempfile
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Sequence
 
 import numpy as np
 
@@ -40,12 +40,18 @@ from harness.backend import (
     ControllerInput,
 )
 from harness.config import RunConfig, load_run_config
-from harness.fixed import FORMATS, INPUT_FIELDS, INPUT_FORMATS, gs_q_values, make_fixed, \
-    smc_q_values
+from harness.fixed import (
+    FORMATS,
+    INPUT_FIELDS,
+    INPUT_FORMATS,
+    gs_q_values,
+    make_fixed,
+    smc_q_values,
+)
 from harness.params import gs_tables, smc_tables
 from harness.qmodel import GsQModel, SmcQModel
 from harness.runner import Records, Setup, make_backend, run
-from pysim.errors import AlvapError, ConfigError
+from pysim.errors import AlvapError
 
 CONTROLLERS = ("smc", "gs")
 LSB_CMD = 2.0 ** -31
@@ -450,10 +456,7 @@ def cmd_equivalence(args: argparse.Namespace) -> int:
     out = Path(args.out)
     if out.exists() and not out.is_dir():
         raise EquivalenceError(f"--out {args.out}: exists and is not a directory")
-    try:
-        res = run_equivalence(out, args.cases, args.seed, args.sweep)
-    except ConfigError:
-        raise
+    res = run_equivalence(out, args.cases, args.seed, args.sweep)
     print(to_markdown(res, args.seed))
     for p in res.files:
         print(f"wrote {p}")

@@ -20,8 +20,8 @@ from __future__ import annotations
 
 import ctypes as C
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Sequence
 
 import numpy as np
 
@@ -287,7 +287,7 @@ def _fill(dst: C.Array, values: Sequence[int]) -> None:
         dst[k] = int(v)
 
 
-def smc_q_struct(v: SmcQValues):  # noqa: ANN201 - ctypes struct
+def smc_q_struct(v: SmcQValues):
     """The C parameter struct (clib.SmcQParams) of SmcQValues."""
     from harness import clib
 
@@ -298,7 +298,7 @@ def smc_q_struct(v: SmcQValues):  # noqa: ANN201 - ctypes struct
     return p
 
 
-def gs_q_struct(v: GsQValues):  # noqa: ANN201 - ctypes struct
+def gs_q_struct(v: GsQValues):
     """The C parameter struct (clib.GsQParams) of GsQValues."""
     from harness import clib
 

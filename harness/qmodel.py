@@ -11,7 +11,7 @@ Tests require this model and the C build to agree bit for bit.
 
 from __future__ import annotations
 
-from typing import Sequence
+from collections.abc import Sequence
 
 from harness.backend import (
     STATUS_ARITH_SATURATED,

@@ -85,7 +85,7 @@ def test_cortex_m0_object_references_no_soft_float_or_libm(tmp_path, src, opt):
 
 
 def _strip_comments(text: str) -> str:
-    return re.sub(r"/\*.*?\*/|//[^\n]*", " ", text, flags=re.S)
+    return re.sub(r"/\*.*?\*/|//[^\n]*", " ", text, flags=re.DOTALL)
 
 
 @pytest.mark.parametrize("path", FIXED_SOURCES + FIXED_HEADERS, ids=lambda p: p.name)
@@ -97,7 +97,7 @@ def test_fixed_sources_have_no_float_type(path):
 
 # ---- bit-exact across compilers and optimisation levels ------------------------
 
-def _param_text(ctl: str, v) -> list[str]:  # noqa: ANN001
+def _param_text(ctl: str, v) -> list[str]:
     n = len(v.t_s)
     if ctl == "smc":
         lines = [f"S {v.period} {v.k1} {v.k2} {v.rho} {v.eps} {v.inv_eps} {v.delta_limit} {n}"]
@@ -109,7 +109,7 @@ def _param_text(ctl: str, v) -> list[str]:  # noqa: ANN001
     return lines
 
 
-def _replay_file(ctl, flights, tuning, vehicle, tmp: Path):  # noqa: ANN001, ANN202
+def _replay_file(ctl, flights, tuning, vehicle, tmp: Path):
     v = (fixed.smc_q_values(tuning, smc_tables(vehicle)) if ctl == "smc"
          else fixed.gs_q_values(tuning, gs_tables(vehicle, tuning)))
     rows = []
@@ -177,6 +177,6 @@ def test_replay_driver_rejects_a_malformed_file(drivers, tmp_path):
         pytest.skip("no host C compiler")
     bad = tmp_path / "bad.txt"
     bad.write_text("S 1 2 3\n")
-    r = subprocess.run([str(next(iter(drivers.values()))), str(bad)], capture_output=True,
-                       text=True)
+    r = subprocess.run([str(next(iter(drivers.values()))), str(bad)], check=False,
+                       capture_output=True, text=True)
     assert r.returncode == 2 and "malformed" in r.stderr
