@@ -287,7 +287,7 @@ def _fill(dst: C.Array, values: Sequence[int]) -> None:
         dst[k] = int(v)
 
 
-def smc_q_struct(v: SmcQValues):
+def smc_q_struct(v: SmcQValues) -> C.Structure:
     """The C parameter struct (clib.SmcQParams) of SmcQValues."""
     from harness import clib
 
@@ -298,7 +298,7 @@ def smc_q_struct(v: SmcQValues):
     return p
 
 
-def gs_q_struct(v: GsQValues):
+def gs_q_struct(v: GsQValues) -> C.Structure:
     """The C parameter struct (clib.GsQParams) of GsQValues."""
     from harness import clib
 
