@@ -10,17 +10,25 @@ import subprocess
 import zlib
 from pathlib import Path
 
-import cantools
 import can
+import cantools
 import pytest
 
 from harness.backend import ControllerInput, ControllerOutput
 from harness.canbus import busload, gen_c, paramfile
-from harness.canbus.backend import (CanConfig, CanError, node_path, quantize_input,
-                                    quantize_output)
+from harness.canbus.backend import CanConfig, CanError, node_path, quantize_input, quantize_output
 from harness.canbus.canlog import FrameLog, read_candump
-from harness.canbus.codec import (CMD, DBC_PATH, INPUT_FRAMES, INPUT_SIGNALS, Codec,
-                                  CounterCheck, crc8_j1850, crc8_j1850_bitwise, e2e_crc)
+from harness.canbus.codec import (
+    CMD,
+    DBC_PATH,
+    INPUT_FRAMES,
+    INPUT_SIGNALS,
+    Codec,
+    CounterCheck,
+    crc8_j1850,
+    crc8_j1850_bitwise,
+    e2e_crc,
+)
 from harness.canbus.faults import FaultConfig, FaultConfigError, FaultInjector
 
 REPO = Path(__file__).resolve().parents[1]

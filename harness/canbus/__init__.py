@@ -2,6 +2,6 @@
 plant-side backend (python-can, SocketCAN), logs, fault injection and vcan0
 helpers. See ``harness/canbus/alvap.dbc`` for the message set."""
 
-from .codec import Codec, CanCodecError, crc8_j1850, database, e2e_crc
+from .codec import CanCodecError, Codec, crc8_j1850, database, e2e_crc
 
-__all__ = ["Codec", "CanCodecError", "crc8_j1850", "database", "e2e_crc"]
+__all__ = ["CanCodecError", "Codec", "crc8_j1850", "database", "e2e_crc"]

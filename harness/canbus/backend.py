@@ -47,16 +47,13 @@ from . import paramfile
 from .canlog import FrameLog
 from .codec import (
     CMD,
-    GUID_A,
-    GUID_B,
     INPUT_FRAMES,
     INPUT_SIGNALS,
-    SENS_ATT,
-    SENS_RATE,
     STATUS_A,
     STATUS_B,
     STATUS_C,
     Codec,
+    CounterCheck,
 )
 from .faults import FaultConfig, FaultInjector
 from .stats import TimingStats
@@ -238,8 +235,14 @@ class CanBackend:
         paramfile.write(self.params_path, self._node_params)
         self._node = Path(self.cfg.node) if self.cfg.node else node_path()
         try:
+            # Kernel filter on the message set's IDs: a storm of foreign frames
+            # never reaches Python. Off when the plant itself injects garbage
+            # (random IDs), so its own garbage is logged from the bus echo.
+            filters = None if self.cfg.faults.garbage_per_cycle > 0 else [
+                {"can_id": fid, "can_mask": 0x7FF, "extended": False}
+                for fid in self._ids.values()]
             self._bus = can.Bus(interface="socketcan", channel=self.cfg.channel,
-                                receive_own_messages=self.cfg.bus_echo)
+                                receive_own_messages=self.cfg.bus_echo, can_filters=filters)
         except (OSError, can.CanError, ValueError) as exc:
             self._cleanup_tmp()
             raise CanError(f"cannot open CAN interface {self.cfg.channel}: {exc} "
@@ -258,11 +261,15 @@ class CanBackend:
         self._delayed: list[tuple[float, int, bytes]] = []
         self._cmd: tuple[float, int, int, int] | None = None  # delta raw, state, status, counter
         self._last_cmd_counter: int | None = None
+        self._cmd_counter_check = CounterCheck()
+        self.plant_rx_rejected = 0
         self._cmd_count = 0
         self._sent_at: dict[int, float] = {}
         self._answered: set[int] = set()
         self._deadline0: float | None = None
         self._replay_out: list[tuple[int, int, int, int]] | None = None
+        #: (receive time, CmdState, DeltaC raw) of every command received.
+        self.cmd_history: list[tuple[float, int, int]] = []
         self.node_stats: dict[str, Any] = {}
         self.node_exit: int | None = None
 
@@ -374,15 +381,18 @@ class CanBackend:
 
     def _on_node_frame(self, fid: int, data: bytes, ts: float) -> None:
         if self.codec.check(fid, data) is not None:
+            self.plant_rx_rejected += 1
             return
         raw = self.codec.decode_raw(fid, data)
         if fid == self._ids[CMD]:
             counter = raw["Counter"]
-            if counter == self._last_cmd_counter:
-                return  # repeated
+            if self._cmd_counter_check.accept(counter) is not None:
+                self.plant_rx_rejected += 1   # repeated or stale: E2E says no
+                return
             self._last_cmd_counter = counter
             self._cmd = (raw["DeltaC"], raw["CmdState"], raw["CtlStatus"], raw["SetCounter"])
             self._cmd_count += 1
+            self.cmd_history.append((ts, raw["CmdState"], raw["DeltaC"]))
             if self._replay_out is not None:
                 self._replay_out.append(self._cmd)
             self.timing.cmd_times.append(ts)
@@ -426,6 +436,9 @@ class CanBackend:
                 bad[0] ^= 1 << fi.rng.randrange(8)
                 self._send(fid, bytes(bad))
                 fi.counts.bad_crc += 1
+            if fi.hit("bad_dlc"):
+                self._send(fid, data[:7])
+                fi.counts.bad_dlc += 1
             if fi.hit("out_of_range"):
                 sig = [s for s in vals][fi.rng.randrange(len(vals))]
                 rng = c.range_of(name, sig)
@@ -615,6 +628,7 @@ class CanBackend:
                 "plant": self.timing.summary(), "node": dict(self.node_stats),
                 "node_exit": self.node_exit, "status": self.status.merged(),
                 "faults_injected": self.faults.counts.as_dict(),
+                "plant_rx_rejected": self.plant_rx_rejected,
                 "frames_logged": self.log.n if self.log is not None else 0,
                 "log_dir": str(self.dir) if self._tmp is None else None}
 

@@ -21,9 +21,10 @@ from __future__ import annotations
 import csv
 import math
 from pathlib import Path
+
 import can
 
-from .codec import Codec, CanCodecError
+from .codec import CanCodecError, Codec
 
 CSV_HEADER = ["time_s", "dir", "id", "name", "dlc", "data", "check", "signals"]
 

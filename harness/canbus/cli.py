@@ -12,8 +12,9 @@ import argparse
 import json
 import math
 import sys
+from collections.abc import Callable
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any
 
 from pysim.errors import AlvapError
 
@@ -217,11 +218,15 @@ def message_table() -> str:
                 continue
             lines.append(f"| 0x{m.frame_id:03X} | {m.name} | {', '.join(m.senders)} | "
                          f"{s.name} | {s.start}\\|{s.length}{'s' if s.is_signed else 'u'} | "
-                         f"{s.scale:g} | {s.unit or ''} | {s.minimum:g} .. {s.maximum:g} |")
+                         f"{s.scale:g} | {s.unit or ''} | {_num(s.minimum)} .. {_num(s.maximum)} |")
     lines.append("")
     lines.append("Every frame: byte 0 = E2E CRC-8 SAE J1850 over ID + bytes 1..7, "
                  "bits 8..11 = rolling counter.")
     return "\n".join(lines)
+
+
+def _num(v: float) -> str:
+    return str(int(v)) if float(v).is_integer() else f"{v:g}"
 
 
 def register(subparsers: Any) -> None:

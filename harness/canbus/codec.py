@@ -23,10 +23,11 @@ Value conventions shared with the C node (``firmware_c/node/alvap_can.c``):
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass
-from functools import lru_cache
+from functools import cache
 from pathlib import Path
-from typing import Any, Mapping
+from typing import Any
 
 import cantools
 from cantools.database.can import Database, Message, Signal
@@ -67,7 +68,7 @@ class CanCodecError(ValueError):
     """A frame or value that the message set cannot carry."""
 
 
-@lru_cache(maxsize=None)
+@cache
 def database(path: str | None = None) -> Database:
     """The parsed DBC (cached). ``path`` overrides the packaged file."""
     p = Path(path) if path is not None else DBC_PATH

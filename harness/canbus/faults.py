@@ -6,6 +6,7 @@ Per input frame, independently, with the probabilities of :class:`FaultConfig`:
 ``delay``          the frame is sent ``delay_s`` later (its counter unchanged);
 ``duplicate``      the frame is sent twice (the copy is a repeated counter);
 ``bad_crc``        an extra copy with a corrupted CRC byte is sent first;
+``bad_dlc``        an extra copy cut to 7 data bytes is sent first;
 ``stale_counter``  the previous frame of that ID is re-sent after it (stale);
 ``out_of_range``   an extra copy with one value beyond its declared range
                    (valid CRC and a fresh-looking counter) is sent first;
@@ -26,11 +27,12 @@ from __future__ import annotations
 
 import math
 import random
-from dataclasses import asdict, dataclass, field, fields
-from typing import Any, Mapping
+from collections.abc import Mapping
+from dataclasses import asdict, dataclass, fields
+from typing import Any
 
-PROBABILITIES = ("drop", "delay", "duplicate", "bad_crc", "stale_counter", "out_of_range",
-                 "nonfinite")
+PROBABILITIES = ("drop", "delay", "duplicate", "bad_crc", "bad_dlc", "stale_counter",
+                 "out_of_range", "nonfinite")
 
 
 class FaultConfigError(ValueError):
@@ -44,6 +46,7 @@ class FaultConfig:
     delay_s: float = 0.005
     duplicate: float = 0.0
     bad_crc: float = 0.0
+    bad_dlc: float = 0.0
     stale_counter: float = 0.0
     out_of_range: float = 0.0
     nonfinite: float = 0.0
@@ -85,12 +88,11 @@ class FaultCounts:
     delayed: int = 0
     duplicated: int = 0
     bad_crc: int = 0
+    bad_dlc: int = 0
     stale_counter: int = 0
     out_of_range: int = 0
     nonfinite: int = 0
     garbage: int = 0
-    garbage_input_id_dlc8: int = 0
-    by_frame: dict[str, int] = field(default_factory=dict)
 
     def as_dict(self) -> dict[str, Any]:
         return asdict(self)

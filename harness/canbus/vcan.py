@@ -21,8 +21,8 @@ import shutil
 import socket
 import subprocess
 import sys
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Sequence
 
 from pysim.errors import AlvapError
 
@@ -120,8 +120,8 @@ def vm_command(cmd: Sequence[str], *, kernel: str | None = None,
     cwd = os.getcwd()
     # The guest starts with a minimal environment: carry PATH, the venv and
     # the alvap overrides across, and start in the same folder.
-    keep = ["PATH", "VIRTUAL_ENV", "PYTHONPATH", "ALVAP_LIB", "ALVAP_NODE", "HOME",
-            "PYTHONDONTWRITEBYTECODE"]
+    keep = ["PATH", "VIRTUAL_ENV", "PYTHONPATH", "HOME", "PYTHONDONTWRITEBYTECODE"]
+    keep += sorted(k for k in os.environ if k.startswith("ALVAP_"))
     env = " ".join(f"export {k}={shlex.quote(os.environ[k])};" for k in keep
                    if k in os.environ)
     inner = (f"{env} cd {shlex.quote(cwd)} && modprobe vcan && "

@@ -1,0 +1,61 @@
+#!/usr/bin/env bash
+# Run the CAN tests (pytest -m can) for real on vcan0 inside a throwaway
+# micro-VM (virtme-ng + qemu + the distribution kernel), for hosts whose
+# kernel has no CAN. Fails if any CAN test failed or was skipped, or if none
+# ran.
+#
+# Assumes: the packages of .ci/can-requirements.md are installed, the
+# project is pip-installed, and the CMake build tree exists (ALVAP_BUILD_DIR,
+# default ./build) with the node built (target alvap_node).
+#
+# Outputs in ${ALVAP_CAN_OUT:-out/can-ci}: junit.xml, reports/*.json (timing
+# figures, labelled as emulated), refs/ (ctypes reference runs).
+set -euo pipefail
+cd "$(dirname "$0")/.."
+ROOT=$PWD
+BUILD=${ALVAP_BUILD_DIR:-build}
+OUT=${ALVAP_CAN_OUT:-out/can-ci}
+mkdir -p "$OUT/refs" "$OUT/reports"
+OUT=$(cd "$OUT" && pwd)
+
+if [ -z "${ALVAP_NODE:-}" ]; then
+  ALVAP_NODE=$(find "$BUILD" -type f -name alvap_node -perm -u+x 2>/dev/null | grep -v asan | head -n1 || true)
+  if [ -z "$ALVAP_NODE" ]; then
+    echo "can-in-vm: alvap_node not found under $BUILD (build the CMake tree first)" >&2
+    exit 2
+  fi
+  ALVAP_NODE=$(cd "$(dirname "$ALVAP_NODE")" && pwd)/alvap_node
+fi
+export ALVAP_NODE
+
+# The ctypes reference runs are ~30x faster on the host than in the emulated
+# guest: compute them here, the guest reads them (keyed by content hash).
+python -m harness.canbus.refcache "$OUT/refs"
+export ALVAP_CAN_REFCACHE="$OUT/refs" ALVAP_CAN_REPORT_DIR="$OUT/reports"
+
+rm -f "$OUT/junit.xml"
+set +e
+python -m harness.canbus.cli vcan vm --rwdir "$OUT" -- \
+  python -m pytest -m can -rs -p no:cacheprovider --junitxml="$OUT/junit.xml" --rootdir="$ROOT"
+rc=$?
+set -e
+
+python - "$OUT/junit.xml" "$rc" <<'PY'
+import sys
+import xml.etree.ElementTree as ET
+
+path, rc = sys.argv[1], int(sys.argv[2])
+try:
+    root = ET.parse(path).getroot()
+except (OSError, ET.ParseError) as exc:
+    print(f"can-in-vm: no test report ({exc}); VM exit status {rc}", file=sys.stderr)
+    sys.exit(1)
+suites = [root] if root.tag == "testsuite" else list(root.iter("testsuite"))
+n = sum(int(s.get("tests", 0)) for s in suites)
+skipped = sum(int(s.get("skipped", 0)) for s in suites)
+bad = sum(int(s.get("failures", 0)) + int(s.get("errors", 0)) for s in suites)
+print(f"can-in-vm: {n} CAN tests, {bad} failed, {skipped} skipped (VM exit status {rc})")
+if n == 0 or skipped or bad or rc != 0:
+    print("can-in-vm: FAILED (every CAN test must run and pass on vcan0)", file=sys.stderr)
+    sys.exit(1)
+PY

@@ -1,0 +1,284 @@
+"""Lockstep CAN-in-the-loop on a real SocketCAN interface (vcan0): the bus
+changes nothing it should not.
+
+* closed loop through the runner == ctypes with the same DBC quantization,
+  bit for bit, and a can-utils ``candump -L`` capture equals the harness log
+  frame for frame;
+* full nominal and gust flights, SMC and GS, float and fixed: the node's
+  commands for the recorded inputs of the ctypes run are bit-identical
+  (open-loop replay: a command depends only on the inputs so far, so equal
+  commands for the reference inputs mean the closed loop flies the same
+  trajectory; the replay only saves the plant's run time in slow guests);
+* corrupted frames are all rejected and counted, and change nothing;
+* a node killed mid-run stops the run with an error naming the cycle, and
+  the logs are kept.
+
+Needs vcan0: ``alvap vcan up`` (root) or ``alvap vcan vm -- python -m pytest -m can``.
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+import signal
+import socket
+import subprocess
+import time
+from pathlib import Path
+from typing import Any
+
+import cantools
+import numpy as np
+import pytest
+
+from harness.canbus.vcan import have_interface
+
+CHANNEL = os.environ.get("ALVAP_CAN_CHANNEL", "vcan0")
+SKIP_REASON = (f"no CAN interface {CHANNEL}: run 'alvap vcan up' as root, or run the CAN "
+               "tests in a micro-VM with 'alvap vcan vm -- python -m pytest -m can'")
+pytestmark = [pytest.mark.can, pytest.mark.skipif(not have_interface(CHANNEL),
+                                                  reason=SKIP_REASON)]
+
+CASES_DIR = Path(__file__).resolve().parents[1] / "harness" / "data" / "cases"
+
+
+def _setup(case: str, controller: str, arith: str, duration: float | None = None):
+    from harness.config import load_run_config
+    from harness.runner import Setup
+
+    cfg = load_run_config(CASES_DIR / f"{case}.toml").with_(controller=controller,
+                                                            arithmetic=arith)
+    if duration is not None:
+        cfg = cfg.with_(duration_s=duration)
+    return cfg, Setup.from_config(cfg)
+
+
+def _backend(setup, controller: str, arith: str, **kw: Any):
+    from harness.canbus.backend import CanConfig, make_can_backend
+
+    return make_can_backend(controller, arith, setup.tuning, setup.vehicle,
+                            CanConfig(channel=kw.pop("channel", CHANNEL), **kw))
+
+
+def _raw_socket() -> socket.socket:
+    s = socket.socket(socket.AF_CAN, socket.SOCK_RAW, socket.CAN_RAW)
+    s.bind((CHANNEL,))
+    return s
+
+
+MARK_ID = 0x7FE
+
+
+def _send_marker(s: socket.socket, k: int) -> None:
+    import struct
+
+    s.send(struct.pack("=IB3x8s", MARK_ID, 1, bytes([k]) + bytes(7)))
+
+
+def _wait_for_marker(path: Path, k: int, timeout: float = 20.0) -> None:
+    want = f"{MARK_ID:03X}#{k:02X}"
+    t_end = time.monotonic() + timeout
+    while time.monotonic() < t_end:
+        if path.exists() and want in path.read_text():
+            return
+        time.sleep(0.05)
+    raise AssertionError(f"candump did not see marker {want}")
+
+
+# ---- closed loop + candump ---------------------------------------------------------
+
+@pytest.mark.parametrize("controller", ["smc", "gs"])
+def test_lockstep_closed_loop_is_bit_identical_and_candump_matches_log(
+        controller: str, tmp_path: Path) -> None:
+    from harness.canbus.backend import quantize_input, quantize_output
+    from harness.canbus.canlog import read_candump
+    from harness.runner import make_backend, run
+
+    if shutil.which("candump") is None:
+        pytest.fail("candump (can-utils) is not installed")
+    cfg, setup = _setup("gust", controller, "float", duration=8.0)
+    ref = run(setup, make_backend(cfg, setup.tuning, setup.vehicle),
+              input_filter=quantize_input, output_filter=quantize_output)
+
+    cap = tmp_path / "candump.log"
+    marker = _raw_socket()
+    with cap.open("w") as fh:
+        # candump block-buffers a redirected stdout: line-buffer it so the
+        # start marker shows up while it runs.
+        argv = ["candump", "-L", CHANNEL]
+        if shutil.which("stdbuf"):
+            argv = ["stdbuf", "-oL", *argv]
+        dump = subprocess.Popen(argv, stdout=fh, stderr=subprocess.DEVNULL)
+    try:
+        _send_marker(marker, 1)
+        _wait_for_marker(cap, 1)
+        b = _backend(setup, controller, "float", log_dir=str(tmp_path / "run"))
+        try:
+            rec = run(setup, b)
+        finally:
+            b.close()
+        _send_marker(marker, 2)
+        _wait_for_marker(cap, 2)
+    finally:
+        dump.send_signal(signal.SIGINT)
+        dump.wait(timeout=10)
+        marker.close()
+
+    # 1. the closed loop over the bus equals ctypes with the same quantization
+    assert len(rec) == len(ref) == 800
+    assert np.array_equal(rec["delta_c"], ref["delta_c"])
+    assert np.array_equal(rec["theta"], ref["theta"])
+    assert b.node_exit == 0 and b.status.final
+    # 2. candump saw exactly what the harness logged, frame for frame
+    seen = [f for f in read_candump(cap) if f[0] != MARK_ID]
+    logged = read_candump(tmp_path / "run" / "frames.log")
+    assert len(logged) >= 800 * 5
+    assert seen == logged
+    # 3. and every frame decodes with cantools from the DBC, CRC valid
+    from harness.canbus.codec import DBC_PATH, e2e_crc
+
+    db = cantools.database.load_file(str(DBC_PATH))
+    n_cmd = 0
+    for fid, data in seen:
+        msg = db.get_message_by_frame_id(fid)
+        dec = msg.decode(data)
+        assert data[0] == e2e_crc(fid, data)
+        if msg.name == "ALVAP_CMD":
+            assert dec["DeltaC"] == pytest.approx(ref["delta_c"][n_cmd], abs=1e-12)
+            n_cmd += 1
+    assert n_cmd == 800
+
+
+# ---- full flights, the whole matrix -------------------------------------------------
+
+MATRIX = [(case, ctl, ar) for case in ("nominal", "gust") for ctl in ("smc", "gs")
+          for ar in ("float", "fixed")]
+#: ALVAP_CAN_FULL=0 shortens these flights to 30 s for a quick local run; the
+#: acceptance (and .ci/can-in-vm.sh) flies them whole.
+FULL = os.environ.get("ALVAP_CAN_FULL", "1") != "0"
+FLIGHT_S = None if FULL else 30.0
+
+
+def _replay_one(case: str, ctl: str, ar: str) -> dict[str, Any]:
+    from harness.canbus import refcache
+
+    inputs, ref = refcache.reference(case, ctl, ar, FLIGHT_S)
+    _, setup = _setup(case, ctl, ar, FLIGHT_S)
+    b = _backend(setup, ctl, ar, bus_echo=False)
+    t0 = time.monotonic()
+    try:
+        outs = b.replay(inputs, window=1)
+    finally:
+        b.close()
+    got = np.array([o.delta_c for o in outs])
+    return {"n": len(got), "n_ref": len(ref), "identical": bool(np.array_equal(got, ref)),
+            "max_abs_diff": float(np.max(np.abs(got - ref))) if len(got) == len(ref) else None,
+            "max_abs_delta": float(np.max(np.abs(ref))), "wall_s": time.monotonic() - t0,
+            "node_exit": b.node_exit, "node": b.node_stats}
+
+
+@pytest.mark.parametrize("case, controller, arith", MATRIX)
+def test_lockstep_full_flight_commands_are_bit_identical_to_ctypes(
+        case: str, controller: str, arith: str) -> None:
+    r = _replay_one(case, controller, arith)
+    n = 12000 if FULL else 3000
+    assert r["n"] == r["n_ref"] == n
+    assert r["max_abs_delta"] > 1e-3  # the flight actually commands something
+    assert r["identical"], f"max |delta_c diff| {r['max_abs_diff']} rad"
+    assert r["node_exit"] == 0
+    assert r["node"]["cycles"] == n and r["node"]["err_crc"] == 0
+
+
+# ---- corrupted frames ---------------------------------------------------------------
+
+def test_every_corrupted_frame_is_rejected_counted_and_harmless(tmp_path: Path) -> None:
+    from harness.canbus.backend import quantize_input, quantize_output
+    from harness.canbus.faults import FaultConfig
+    from harness.runner import make_backend, run
+
+    cfg, setup = _setup("gust", "smc", "float", duration=4.0)
+    ref = run(setup, make_backend(cfg, setup.tuning, setup.vehicle),
+              input_filter=quantize_input, output_filter=quantize_output)
+    faults = FaultConfig(bad_crc=0.05, bad_dlc=0.05, stale_counter=0.05, duplicate=0.05,
+                         out_of_range=0.05, seed=42)
+    b = _backend(setup, "smc", "float", faults=faults, log_dir=str(tmp_path))
+    try:
+        rec = run(setup, b)
+    finally:
+        b.close()
+    inj = b.faults.counts
+    assert min(inj.bad_crc, inj.bad_dlc, inj.stale_counter, inj.duplicated,
+               inj.out_of_range) > 20
+    st = b.status.merged()
+    assert b.status.final
+    # the status frame counts exactly what was injected ...
+    assert st["ErrCrc"] == inj.bad_crc
+    assert st["ErrDlc"] == inj.bad_dlc
+    assert st["ErrRange"] == inj.out_of_range
+    assert st["ErrCounter"] == inj.stale_counter + inj.duplicated
+    assert b.node_stats["err_crc"] == inj.bad_crc
+    # ... and none of it reached the controller
+    assert np.array_equal(rec["delta_c"], ref["delta_c"])
+
+
+def test_nonfinite_values_are_held_and_flagged_not_flown() -> None:
+    from harness.backend import STATUS_INPUT_REJECTED
+    from harness.canbus.faults import FaultConfig
+    from harness.runner import run
+
+    cfg, setup = _setup("nominal", "smc", "float", duration=3.0)
+    b = _backend(setup, "smc", "float", faults=FaultConfig(nonfinite=0.05, seed=5))
+    try:
+        rec = run(setup, b)
+    finally:
+        b.close()
+    rejected = (rec["status"].astype(int) & STATUS_INPUT_REJECTED) != 0
+    assert b.faults.counts.nonfinite > 10 and rejected.sum() > 10
+    assert np.all(np.isfinite(rec["delta_c"]))
+    # a rejected cycle holds the previous command
+    k = np.flatnonzero(rejected[1:]) + 1
+    assert np.array_equal(rec["delta_c"][k], rec["delta_c"][k - 1])
+
+
+# ---- node death ---------------------------------------------------------------------
+
+def test_killed_node_stops_the_run_naming_the_cycle_and_keeps_logs(tmp_path: Path) -> None:
+    from harness.canbus.canlog import read_candump
+    from harness.runner import RunAborted, run
+
+    cfg, setup = _setup("nominal", "gs", "float", duration=5.0)
+    b = _backend(setup, "gs", "float", log_dir=str(tmp_path), timeout_s=1.0)
+    kill_at = 150
+
+    class Killer:
+        name = b.name
+
+        def __init__(self) -> None:
+            self.k = 0
+
+        def reset(self) -> None:
+            b.reset()
+
+        def step(self, inp):
+            if self.k == kill_at:
+                os.kill(b._proc.pid, signal.SIGKILL)
+                b._proc.wait()
+            self.k += 1
+            return b.step(inp)
+
+        def close(self) -> None:
+            b.close()
+
+    k = Killer()
+    with pytest.raises(RunAborted) as ei:
+        try:
+            run(setup, k)
+        finally:
+            k.close()
+    msg = str(ei.value)
+    assert f"cycle {kill_at} " in msg and "killed by signal 9" in msg
+    assert "\n" not in msg
+    assert len(ei.value.records) == kill_at
+    frames = read_candump(tmp_path / "frames.log")
+    assert len(frames) >= 5 * kill_at
+    assert (tmp_path / "frames.csv").read_text().count("\n") == len(frames) + 1
