@@ -75,14 +75,17 @@ def _send_marker(s: socket.socket, k: int) -> None:
     s.send(struct.pack("=IB3x8s", MARK_ID, 1, bytes([k]) + bytes(7)))
 
 
-def _wait_for_marker(path: Path, k: int, timeout: float = 20.0) -> None:
+def _sync_marker(s: socket.socket, path: Path, k: int, timeout: float = 30.0) -> None:
+    """Send marker frame k until candump has logged it (candump may not be
+    listening yet when it is first sent)."""
     want = f"{MARK_ID:03X}#{k:02X}"
     t_end = time.monotonic() + timeout
     while time.monotonic() < t_end:
+        _send_marker(s, k)
+        time.sleep(0.2)
         if path.exists() and want in path.read_text():
             return
-        time.sleep(0.05)
-    raise AssertionError(f"candump did not see marker {want}")
+    raise AssertionError(f"candump did not log marker {want} within {timeout:g} s")
 
 
 # ---- closed loop + candump ---------------------------------------------------------
@@ -110,15 +113,13 @@ def test_lockstep_closed_loop_is_bit_identical_and_candump_matches_log(
             argv = ["stdbuf", "-oL", *argv]
         dump = subprocess.Popen(argv, stdout=fh, stderr=subprocess.DEVNULL)
     try:
-        _send_marker(marker, 1)
-        _wait_for_marker(cap, 1)
+        _sync_marker(marker, cap, 1)
         b = _backend(setup, controller, "float", log_dir=str(tmp_path / "run"))
         try:
             rec = run(setup, b)
         finally:
             b.close()
-        _send_marker(marker, 2)
-        _wait_for_marker(cap, 2)
+        _sync_marker(marker, cap, 2)
     finally:
         dump.send_signal(signal.SIGINT)
         dump.wait(timeout=10)
