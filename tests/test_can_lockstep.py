@@ -227,7 +227,7 @@ def test_nonfinite_values_are_held_and_flagged_not_flown() -> None:
     from harness.canbus.faults import FaultConfig
     from harness.runner import run
 
-    cfg, setup = _setup("nominal", "smc", "float", duration=3.0)
+    _, setup = _setup("nominal", "smc", "float", duration=3.0)
     b = _backend(setup, "smc", "float", faults=FaultConfig(nonfinite=0.05, seed=5))
     try:
         rec = run(setup, b)
@@ -247,7 +247,7 @@ def test_killed_node_stops_the_run_naming_the_cycle_and_keeps_logs(tmp_path: Pat
     from harness.canbus.canlog import read_candump
     from harness.runner import RunAborted, run
 
-    cfg, setup = _setup("nominal", "gs", "float", duration=5.0)
+    _, setup = _setup("nominal", "gs", "float", duration=5.0)
     b = _backend(setup, "gs", "float", log_dir=str(tmp_path), timeout_s=1.0)
     kill_at = 150
 

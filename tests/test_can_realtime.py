@@ -55,7 +55,7 @@ def _fly(**can_kw: Any) -> tuple[Any, dict[str, Any], Any]:
     from harness.canbus.backend import CanConfig, make_can_backend
     from harness.runner import run
 
-    cfg, setup = _setup(can_kw.pop("duration", DURATION_S))
+    _, setup = _setup(can_kw.pop("duration", DURATION_S))
     b = make_can_backend("smc", "float", setup.tuning, setup.vehicle,
                          CanConfig(channel=CHANNEL, mode="realtime", **can_kw))
     try:
@@ -112,7 +112,7 @@ def test_realtime_100hz_20s_reports_overruns_latency_jitter_missed(clean_run) ->
 def test_ten_percent_sensor_loss_keeps_flight_stable_with_bounded_error(clean_run) -> None:
     from harness.canbus.faults import FaultConfig
 
-    rec0, rep0 = clean_run
+    rec0, _ = clean_run
     rec, rep, b = _fly(faults=FaultConfig(drop=0.10, seed=7))
     inj = b.faults.counts
     sent = 4 * rep["cycles"]
@@ -146,7 +146,7 @@ def test_garbage_storm_does_not_crash_or_stall_the_node() -> None:
                                         "-D", "r"], stderr=subprocess.DEVNULL))
     try:
         time.sleep(0.5)
-        rec, rep, b = _fly(duration=5.0)
+        rec, rep, _ = _fly(duration=5.0)
     finally:
         for p in storms:
             p.terminate()
@@ -156,11 +156,16 @@ def test_garbage_storm_does_not_crash_or_stall_the_node() -> None:
     assert p["commands"] >= 0.9 * rep["cycles"]
     assert abs(p["cmd_period_mean_s"] - 0.01) < 5e-4
     assert np.all(np.isfinite(rec["delta_c"]))
-    assert np.all(np.abs(rec["delta_c"]) <= math.radians(5.0) + 1e-9)
+    # within the command limit (5 deg, plus one DBC LSB of rounding)
+    assert np.all(np.abs(rec["delta_c"]) <= math.radians(5.0) + 1e-7)
     # the storm on the node's IDs was seen and rejected frame by frame
     assert n["rx_frames"] > n["rx_valid"] + 1000
     assert n["err_dlc"] > 500 and n["err_crc"] > 50
-    _keep("realtime_garbage", rep)
+    # E2E residual: random frames that pass CRC-8 + counter + range checks
+    # (expected ~1 in 600 well-formed random frames) reach the controller;
+    # reported, not hidden.
+    genuine = 4 * rep["cycles"]
+    _keep("realtime_garbage", {**rep, "accepted_random_frames": n["rx_valid"] - genuine})
 
 
 def test_missing_sensor_data_holds_then_commands_safe() -> None:

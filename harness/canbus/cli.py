@@ -96,7 +96,7 @@ def _can_run(args: argparse.Namespace) -> int:
 
     from harness.runner import RunAborted, Setup, run
 
-    from .backend import CanNodeError, make_can_backend, quantize_input, quantize_output
+    from .backend import make_can_backend, quantize_input, quantize_output
     from .vcan import have_interface
 
     cfg, ccfg = load_can_run_config(args.config)
@@ -155,7 +155,6 @@ def _can_run(args: argparse.Namespace) -> int:
     if status:
         return _err("lockstep CAN run differs from ctypes with the same quantization",
                     RUN_FAILED)
-    del CanNodeError
     return 0
 
 
