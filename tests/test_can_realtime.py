@@ -161,11 +161,10 @@ def test_garbage_storm_does_not_crash_or_stall_the_node() -> None:
     # the storm on the node's IDs was seen and rejected frame by frame
     assert n["rx_frames"] > n["rx_valid"] + 1000
     assert n["err_dlc"] > 500 and n["err_crc"] > 50
-    # E2E residual: random frames that pass CRC-8 + counter + range checks
-    # (expected ~1 in 600 well-formed random frames) reach the controller;
-    # reported, not hidden.
-    genuine = 4 * rep["cycles"]
-    _keep("realtime_garbage", {**rep, "accepted_random_frames": n["rx_valid"] - genuine})
+    # E2E residual: a random 8-byte frame on an input ID passes CRC-8, counter
+    # and range checks with probability ~1/256 * 7/16 * 0.95 (about 1 in 600);
+    # such frames reach the controller. Kept in the report, not hidden.
+    _keep("realtime_garbage", {**rep, "input_frames_sent": 4 * rep["cycles"]})
 
 
 def test_missing_sensor_data_holds_then_commands_safe() -> None:
