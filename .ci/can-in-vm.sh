@@ -35,9 +35,12 @@ export ALVAP_CAN_REFCACHE="$OUT/refs" ALVAP_CAN_REPORT_DIR="$OUT/reports"
 
 rm -f "$OUT/junit.xml"
 set +e
+# Through a pipe: the VM's console re-opens its stdout, which would truncate
+# a log file that the caller redirected this script into.
 python -m harness.canbus.cli vcan vm --rwdir "$OUT" -- \
-  python -m pytest -m can -rs -p no:cacheprovider --junitxml="$OUT/junit.xml" --rootdir="$ROOT"
-rc=$?
+  python -m pytest -m can -rs -p no:cacheprovider --junitxml="$OUT/junit.xml" --rootdir="$ROOT" \
+  2>&1 | cat
+rc=${PIPESTATUS[0]}
 set -e
 
 python - "$OUT/junit.xml" "$rc" <<'PY'
