@@ -193,7 +193,6 @@ def run(setup: Setup, backend: ControllerBackend, *, input_filter: InputFilter |
     sens.reset()
     backend.reset()
     cols = {c: np.zeros(n) for c in COLUMNS}
-    v_tab, qbar_tab, t_tab = setup.vehicle["V_mps"], setup.vehicle["qbar_Pa"], setup.vehicle.t
     wind = plant.wind
     k = 0
     try:
@@ -211,12 +210,10 @@ def run(setup: Setup, backend: ControllerBackend, *, input_filter: InputFilter |
             dc = out.delta_c
             if not (math.isfinite(dc)):
                 raise RunAborted(f"{cfg.name}: cycle {k} (t = {t:.3f} s): controller "
-                                 f"{backend.name} returned a non-finite command", _trim(cols, k, setup, backend))
-            w = wind(t)
-            V = float(np.interp(t, t_tab, v_tab))
-            alpha = (vz - w) / V if V >= 1.0 else 0.0
-            row = (t, q_c, qdot_c, theta_c, qm, thm, vzm, q, th, vz, d, dc, w, alpha,
-                   float(np.interp(t, t_tab, qbar_tab)) * alpha, plant.rate_limited_s,
+                                 f"{backend.name} returned a non-finite command", _finish(cols, k, setup, backend))
+            # alpha and qbar alpha are derived after the loop (_finish).
+            row = (t, q_c, qdot_c, theta_c, qm, thm, vzm, q, th, vz, d, dc, wind(t), 0.0,
+                   0.0, plant.rate_limited_s,
                    out.s, out.e, out.bl_fraction, out.integrator, out.status, out.sat_count,
                    out.reject_count)
             for c, v in zip(cols.values(), row):
@@ -226,8 +223,20 @@ def run(setup: Setup, backend: ControllerBackend, *, input_filter: InputFilter |
         raise
     except AlvapError as exc:
         raise RunAborted(f"{cfg.name}: cycle {k} (t = {k * T:.3f} s): {exc}",
-                         _trim(cols, k, setup, backend)) from exc
-    return Records(cols, _meta(setup, backend))
+                         _finish(cols, k, setup, backend)) from exc
+    return _finish(cols, n, setup, backend)
+
+
+def _finish(cols: dict[str, np.ndarray], k: int, setup: Setup,
+            backend: ControllerBackend) -> Records:
+    """Records of the first k cycles, with alpha = (v_z - w)/V (0 where
+    V < 1 m/s, the lift-off guard) and qbar alpha filled in."""
+    d = {c: v[:k].copy() for c, v in cols.items()}
+    veh = setup.vehicle
+    V = np.interp(d["t_s"], veh.t, veh["V_mps"])
+    d["alpha"] = np.where(V >= 1.0, (d["v_z"] - d["w"]) / np.maximum(V, 1.0), 0.0)
+    d["qbar_alpha"] = np.interp(d["t_s"], veh.t, veh["qbar_Pa"]) * d["alpha"]
+    return Records(d, _meta(setup, backend))
 
 
 def _meta(setup: Setup, backend: ControllerBackend) -> dict[str, object]:
@@ -239,8 +248,6 @@ def _meta(setup: Setup, backend: ControllerBackend) -> dict[str, object]:
             "wind": c.wind.type}
 
 
-def _trim(cols: dict[str, np.ndarray], k: int, setup: Setup, backend: ControllerBackend) -> Records:
-    return Records({c: v[:k].copy() for c, v in cols.items()}, _meta(setup, backend))
 
 
 def run_config(cfg: RunConfig) -> Records:
