@@ -136,6 +136,16 @@ def test_dask_local_cluster_rows_equal_the_local_run(serial_run, tmp_path):
     _assert_rows_equal(_rows(out), _rows(tmp_path / "dask"))
 
 
+def test_default_local_dask_cluster_of_threads_gives_the_same_rows(serial_run, tmp_path):
+    # The default local cluster runs its workers as threads of this process
+    # (the C flights release the GIL): two at once must not mix their flights.
+    pytest.importorskip("distributed")
+    tmp, c, out = serial_run
+    s = run_campaign(c, tmp_path / "dask-local", executor="dask", workers=2, progress=False)
+    assert s.executor == "dask" and s.workers == 2 and s.chunks_flown == s.chunks_total > 1
+    _assert_rows_equal(_rows(out), _rows(tmp_path / "dask-local"))
+
+
 def test_dask_worker_without_the_batch_library_fails_clearly(serial_run, tmp_path):
     distributed = pytest.importorskip("distributed")
     tmp, c, out = serial_run

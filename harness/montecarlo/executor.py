@@ -5,9 +5,14 @@ Executors:
 
 - ``dask``: Dask distributed. ``scheduler`` is the address of an existing
   cluster (``tcp://host:8786``); without it a ``LocalCluster`` with one
-  single-threaded worker process per core. Every worker is probed first (it
-  must import this package and load the batch library); one that cannot
-  fails the campaign with that worker's error, not a hang.
+  single-threaded worker per core. Those local workers are threads of this
+  process (``processes=False``): a chunk's flights run in one C call that
+  releases the GIL, so threads fly in parallel without starting, importing
+  and feeding worker processes (on 2 cores that start-up was 2.5 s and
+  the campaign ran at 48 % of the plain-C loop; see bench/bench_mc.py).
+  Every worker is probed first (it must import this package and load the
+  batch library); one that cannot fails the campaign with that worker's
+  error, not a hang.
 - ``processes``: a local process pool (the default when Dask is not
   installed).
 - ``serial``: this process only.
@@ -114,7 +119,7 @@ def _dask(c: Campaign, todo: list[tuple[int, int, int]], workers: int,
             except (OSError, TimeoutError) as exc:
                 raise WorkerError(f"--scheduler {scheduler}: cannot connect: {exc}") from None
         else:
-            cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+            cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=False,
                                    dashboard_address=":0", silence_logs=logging.ERROR)
             client = Client(cluster)
         try:

@@ -10,6 +10,7 @@ same arrays here, so a re-flown flight is the campaign's flight.
 from __future__ import annotations
 
 import math
+import threading
 from dataclasses import dataclass
 from typing import Any
 
@@ -70,15 +71,17 @@ class Shared:
 
 
 _SHARED: dict[str, Shared] = {}
+_SHARED_LOCK = threading.Lock()
 
 
 def shared(c: Campaign) -> Shared:
     """The per-process cache of a campaign's shared data."""
     key = c.fingerprint() + str(c.flights)
-    if key not in _SHARED:
-        _SHARED.clear()
-        _SHARED[key] = _build_shared(c)
-    return _SHARED[key]
+    with _SHARED_LOCK:  # local Dask workers are threads of one process
+        if key not in _SHARED:
+            _SHARED.clear()
+            _SHARED[key] = _build_shared(c)
+        return _SHARED[key]
 
 
 def _build_shared(c: Campaign) -> Shared:
