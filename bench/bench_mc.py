@@ -21,7 +21,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from harness.montecarlo import cbatch
+from harness.backends import cbatch
 from harness.montecarlo.campaign import load_campaign
 from harness.montecarlo.executor import have_dask, run_campaign
 from harness.montecarlo.flights import build_batch, shared

@@ -9,7 +9,9 @@ Sections (all optional but ``[run]``; defaults in brackets):
     [tuning]      file = path or "default" ["default"]; any key of the
                   tuning file's sections as overrides, e.g. smc.rho = 0.2
     [plant]       substeps [10], gravity ["linear"], servo_limit_deg [6],
-                  servo_rate_limit_deg_s [25], servo_tau_s [0.1]
+                  servo_rate_limit_deg_s [25], servo_tau_s [0.1],
+                  engine = "auto"|"c"|"python" ["auto"]: who integrates the
+                  plant (the same states to the bit; see harness.sim.cplant)
     [wind]        type = "calm"|"gust"|"table" ["calm"]; gust: amplitude_mps,
                   onset_s, duration_s; table: file
     [uncertainty] coefficient = factor, e.g. Z_theta = 1.5 (plant only)
@@ -38,6 +40,7 @@ from pysim.sensors import ChannelError, SensorConfig
 from pysim.vehicle import COEFFICIENTS
 
 CONTROLLERS = ("smc", "gs")
+PLANT_ENGINES = ("auto", "c", "python")
 ARITHMETICS = ("float", "fixed")
 
 #: The seed paper's experiments, in the order of its figures
@@ -286,6 +289,8 @@ class RunConfig:
     tuning_overrides: dict[str, dict[str, Any]] = field(default_factory=dict)
     substeps: int = 10
     plant: PlantConfig = PlantConfig()
+    #: [plant] engine: "auto" (C when the batch library loads), "c", "python".
+    plant_engine: str = "auto"
     wind: WindConfig = WindConfig()
     uncertainty: dict[str, float] = field(default_factory=dict)
     sensors: SensorConfig = SensorConfig()
@@ -401,7 +406,9 @@ def parse_run_config(data: dict[str, Any], src: str = "<config>",
     _check_overrides(src, overrides)
 
     pl = _section(src, data, "plant", {"substeps", "gravity", "servo_limit_deg",
-                                        "servo_rate_limit_deg_s", "servo_tau_s"})
+                                        "servo_rate_limit_deg_s", "servo_tau_s", "engine"})
+    plant_engine = _str(f"{src}: plant.engine", pl.get("engine", RunConfig.plant_engine),
+                        PLANT_ENGINES)
     substeps = int(_num(f"{src}: plant.substeps", pl.get("substeps", RunConfig.substeps),
                         positive=True, integer=True))
 
@@ -482,7 +489,7 @@ def parse_run_config(data: dict[str, Any], src: str = "<config>",
     return RunConfig(name=name, controller=controller, arithmetic=arithmetic, backend=backend,
                      duration_s=float(duration), vehicle_file=vfile, tuning_file=tfile,
                      tuning_overrides=overrides, substeps=substeps, plant=pcfg, wind=wind,
-                     allow_sign_change=allow_sign_change,
+                     plant_engine=plant_engine, allow_sign_change=allow_sign_change,
                      uncertainty=uncertainty, sensors=sensors, can=can_cfg, pil=pil_cfg, source=src)
 
 

@@ -36,6 +36,7 @@ inner loop: same inputs, same numbers, bit for bit.
 from __future__ import annotations
 
 import math
+from bisect import bisect_right
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -196,7 +197,7 @@ class Plant:
             return 0
         if t >= tt[-1]:
             return len(tt) - 2
-        return int(np.searchsorted(tt, t, side="right")) - 1
+        return bisect_right(tt, t) - 1  # np.searchsorted(tt, t, side="right") - 1
 
     # -- integration -------------------------------------------------------
     def advance(self, delta_c: float, duration: float, substeps: int) -> None:

@@ -11,6 +11,8 @@ Before the table and from its last knot on q_c is held (qdot_c = 0).
 
 from __future__ import annotations
 
+from bisect import bisect_right
+
 import numpy as np
 
 from pysim.vehicle import Vehicle
@@ -28,6 +30,11 @@ class PitchProgram:
         # theta at the knots: exact integral of the piecewise-linear q.
         seg = 0.5 * (q[1:] + q[:-1]) * np.diff(t)
         self._theta_knot = np.concatenate(([0.0], np.cumsum(seg))) - self._integral_before(t[0])
+        # Python floats of the same values, for the scalar lookups of command()
+        self._tl = t.tolist()
+        self._ql = q.tolist()
+        self._sl = self._slope.tolist()
+        self._thl = self._theta_knot.tolist()
 
     @staticmethod
     def _integral_before(t0: float) -> float:
@@ -40,11 +47,12 @@ class PitchProgram:
             return float(self._q[0]), 0.0, float(self._q[0] * (t - tt[0]))
         if t >= tt[-1]:
             return float(self._q[-1]), 0.0, float(self._theta_knot[-1] + self._q[-1] * (t - tt[-1]))
-        i = int(np.searchsorted(tt, t, side="right")) - 1
-        dt = t - tt[i]
-        a = float(self._slope[i])
-        q = float(self._q[i]) + a * dt
-        theta = float(self._theta_knot[i]) + float(self._q[i]) * dt + 0.5 * a * dt * dt
+        i = bisect_right(self._tl, t) - 1  # np.searchsorted(tt, t, side="right") - 1
+        dt = t - self._tl[i]
+        a = self._sl[i]
+        qi = self._ql[i]
+        q = qi + a * dt
+        theta = self._thl[i] + qi * dt + 0.5 * a * dt * dt
         return q, a, theta
 
     def sample(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

@@ -158,6 +158,19 @@ class SampledWind:
             return s[-1]
         return s[i] + (x - i) * (s[i + 1] - s[i])
 
+    def many(self, t: np.ndarray) -> np.ndarray:
+        """:meth:`__call__` over an array, to the bit."""
+        s = self.samples
+        x = np.asarray(t, dtype=np.float64) / self.dt
+        if s.size < 2:
+            return np.full(x.shape, s[0])
+        fi = np.floor(x)
+        i = np.clip(fi, 0, len(s) - 2).astype(np.intp)
+        out = s[i] + (x - fi) * (s[i + 1] - s[i])
+        out[fi >= len(s) - 1] = s[-1]
+        out[x <= 0.0] = s[0]
+        return out
+
 
 class FlightWind:
     """Wind of one dispersed flight: a 1-cosine gust plus sampled turbulence.
@@ -172,4 +185,11 @@ class FlightWind:
     def __call__(self, t: float) -> float:
         g = self.gust(t) if self.gust is not None else 0.0
         tb = self.turbulence(t) if self.turbulence is not None else 0.0
+        return g + tb
+
+    def many(self, t: np.ndarray) -> np.ndarray:
+        """:meth:`__call__` over an array, to the bit."""
+        t = np.asarray(t, dtype=np.float64)
+        g = self.gust.many(t) if self.gust is not None else np.zeros(t.shape)
+        tb = self.turbulence.many(t) if self.turbulence is not None else np.zeros(t.shape)
         return g + tb

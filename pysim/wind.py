@@ -27,6 +27,20 @@ def calm(t: float) -> float:
     return 0.0
 
 
+def wind_many(wind: WindProfile, t: np.ndarray) -> np.ndarray:
+    """``wind`` at every time of ``t`` (float64 array), equal to the bit to
+    ``wind(float(t_i))`` for each: through the profile's own vectorised
+    ``many`` when it has one, element by element otherwise."""
+    t = np.asarray(t, dtype=np.float64)
+    if wind is calm:
+        return np.zeros(t.shape)
+    many = getattr(wind, "many", None)
+    if many is not None:
+        return np.asarray(many(t), dtype=np.float64).reshape(t.shape)
+    flat = t.ravel()
+    return np.fromiter((wind(float(x)) for x in flat), np.float64, flat.size).reshape(t.shape)
+
+
 @dataclass(frozen=True)
 class OneMinusCosineGust:
     """Discrete gust w = A/2 (1 - cos(2 pi (t - t0) / L)) on [t0, t0 + L].
@@ -52,6 +66,16 @@ class OneMinusCosineGust:
             return 0.0
         return 0.5 * self.amplitude_mps * (1.0 - math.cos(2.0 * math.pi * x / self.duration_s))
 
+    def many(self, t: np.ndarray) -> np.ndarray:
+        """:meth:`__call__` over an array, to the bit (math.cos inside the gust)."""
+        x = np.asarray(t, dtype=np.float64) - self.onset_s
+        out = np.zeros(x.shape)
+        inside = (x > 0.0) & (x < self.duration_s)
+        a, L = self.amplitude_mps, self.duration_s
+        out[inside] = [0.5 * a * (1.0 - math.cos(2.0 * math.pi * v / L))
+                       for v in x[inside].tolist()]
+        return out
+
 
 class TabulatedWind:
     """Wind from a CSV file ``t_s,w_mps`` (held at the end values)."""
@@ -74,3 +98,7 @@ class TabulatedWind:
 
     def __call__(self, t: float) -> float:
         return float(np.interp(t, self._t, self._w))
+
+    def many(self, t: np.ndarray) -> np.ndarray:
+        """:meth:`__call__` over an array (the same interpolation)."""
+        return np.interp(np.asarray(t, dtype=np.float64), self._t, self._w)

@@ -108,7 +108,7 @@ def test_numpy_batch_plant_matches_scalar_plant_to_1e12(vehicle):
 
 
 def test_c_batch_plant_matches_scalar_plant_to_1e12(vehicle, tuning):
-    from harness.montecarlo import cbatch
+    from harness.backends import cbatch
     from harness.onboard.params import controller_params
     from pysim.program import PitchProgram
 
@@ -248,7 +248,7 @@ def test_wilson_interval_matches_published_values():
 
 
 def test_c_dryden_filter_equals_the_python_filter(vehicle):
-    from harness.montecarlo import cbatch
+    from harness.backends import cbatch
     from pysim.turbulence import dryden_coefficients
 
     c = dryden_coefficients(vehicle, 3001, T, "severe")
@@ -263,7 +263,7 @@ def test_numpy_batch_with_step_n_equals_the_c_flight_loop(tmp_path):
     """The numpy batch plant driven cycle by cycle through alvap_smc_step_n /
     alvap_gs_q_step_n (one call steps every instance) flies the same flights as
     alvap_mc_fly: same metrics (every dispersion on, 5 s of flight)."""
-    from harness.montecarlo import cbatch
+    from harness.backends import cbatch
     from harness.montecarlo.campaign import load_campaign
     from harness.montecarlo.flights import build_batch, shared
     from harness.montecarlo.numpy_engine import fly_numpy

@@ -143,6 +143,7 @@ typedef struct {
     const alvap_mc_flight_t *f;
     uint32_t n_turb;
     double turb_dt;
+    const double *stage_w; /* alvap_plant_advance: the caller's stage winds, or NULL */
 } wind_t;
 
 /* pysim.turbulence.FlightWind: 1-cosine gust plus linearly interpolated
@@ -237,8 +238,8 @@ static uint32_t advance(const alvap_mc_setup_t *s, const alvap_mc_flight_t *f,
         while (((i + 1u) < nseg) && (t >= tk[i + 1u])) { /* <= nseg passes */
             i++;
         }
-        const double *b = &f->base[i * N_COEF];
-        const double *sl = &f->slope[i * N_COEF];
+        const double *b = &f->base[(size_t)i * N_COEF];
+        const double *sl = &f->slope[(size_t)i * N_COEF];
         const double t0 = tk[i];
         stage_t st[3];
         const double taus[3] = {t, t + (0.5 * h), t + h};
@@ -251,7 +252,8 @@ static uint32_t advance(const alvap_mc_setup_t *s, const alvap_mc_flight_t *f,
             st[m].mvz = b[4] + (sl[4] * dt);
             st[m].mq = b[5] + (sl[5] * dt);
             st[m].md = b[6] + (sl[6] * dt);
-            st[m].w = wind_at(wind, taus[m]);
+            st[m].w = (wind->stage_w != NULL) ? wind->stage_w[(3u * j) + m]
+                                              : wind_at(wind, taus[m]);
         }
         if (fabs((c.dc - x[3]) * c.tau_inv) > c.rmax) {
             limited++;
@@ -431,6 +433,7 @@ static void fly_one(const alvap_mc_setup_t *s, uint32_t kind, any_ctl_t *ctl,
     wind.f = f;
     wind.n_turb = s->n_turb;
     wind.turb_dt = s->turb_dt_s;
+    wind.stage_w = NULL;
     double x[6] = {0.0, 0.0, 0.0, 0.0, 0.0, 0.0};
     double t_plant = 0.0;
     double vzf = 0.0;
@@ -458,7 +461,7 @@ static void fly_one(const alvap_mc_setup_t *s, uint32_t kind, any_ctl_t *ctl,
         double n1 = 0.0;
         double n2 = 0.0;
         if (f->noise != NULL) {
-            n0 = f->noise[(3u * k)];
+            n0 = f->noise[(size_t)3u * k];
             n1 = f->noise[(3u * k) + 1u];
             n2 = f->noise[(3u * k) + 2u];
         }
@@ -505,7 +508,7 @@ static void fly_one(const alvap_mc_setup_t *s, uint32_t kind, any_ctl_t *ctl,
         arith += (double)o.arith;
         if ((series != NULL) && (s->series_every > 0u) && ((k % s->series_every) == 0u)) {
             const uint32_t j = k / s->series_every;
-            series[2u * j] = (float)eq;
+            series[(size_t)2u * j] = (float)eq;
             series[(2u * j) + 1u] = (float)eth;
         }
         if (trace != NULL) {
@@ -567,6 +570,53 @@ int32_t alvap_mc_fly(const alvap_mc_setup_t *setup, uint32_t kind, const void *p
                     (series != NULL) ? &series[(size_t)i * ns] : NULL,
                     (trace != NULL) ? &trace[(size_t)i * nt] : NULL);
         }
+    }
+    return rc;
+}
+
+/* What alvap_plant_advance() reads of a setup and a flight. */
+static int32_t check_plant(const alvap_mc_setup_t *s, const alvap_mc_flight_t *f)
+{
+    int32_t rc = ALVAP_OK;
+    if ((s->t_knots == NULL) || (f->base == NULL) || (f->slope == NULL)) {
+        rc = ALVAP_ERR_NULL;
+    } else if ((s->substeps < 1u) || (s->n_knots < 2u) || (s->n_knots > ALVAP_TABLE_MAX) ||
+               (finite_pos(s->period_s) == 0u) || (s->gravity_nonlinear > 1u) ||
+               (!isfinite(s->theta_launch_rad))) {
+        rc = ALVAP_MC_ERR_SETUP;
+    } else if ((finite_pos(f->servo_tau_s) == 0u) ||
+               (finite_pos(f->servo_rate_limit_deg_s) == 0u) ||
+               (finite_pos(f->servo_limit_deg) == 0u) || (finite_pos(f->gyro_wn_radps) == 0u) ||
+               (finite_pos(f->gyro_2zw_radps) == 0u) || (!isfinite(f->gravity_factor))) {
+        rc = ALVAP_MC_ERR_FLIGHT;
+    } else {
+        for (uint32_t i = 1u; i < s->n_knots; i++) { /* <= ALVAP_TABLE_MAX passes */
+            if (!(s->t_knots[i] > s->t_knots[i - 1u])) {
+                rc = ALVAP_MC_ERR_SETUP;
+            }
+        }
+    }
+    return rc;
+}
+
+int32_t alvap_plant_advance(const alvap_mc_setup_t *setup, const alvap_mc_flight_t *flight,
+                            const double *stage_w, double delta_c, double *x, double *t_plant,
+                            uint32_t *limited)
+{
+    int32_t rc = ALVAP_OK;
+    if ((setup == NULL) || (flight == NULL) || (stage_w == NULL) || (x == NULL) ||
+        (t_plant == NULL) || (limited == NULL)) {
+        rc = ALVAP_ERR_NULL;
+    } else {
+        rc = check_plant(setup, flight);
+    }
+    if (rc == ALVAP_OK) {
+        wind_t wind;
+        wind.f = flight;
+        wind.n_turb = 0u;
+        wind.turb_dt = 1.0;
+        wind.stage_w = stage_w;
+        *limited = advance(setup, flight, &wind, x, t_plant, delta_c);
     }
     return rc;
 }

@@ -5,7 +5,7 @@
  * (libalvap_batch), which compiles the unchanged flight sources in and only
  * calls their public step functions; the flight library and its build are
  * untouched. It
- * holds two things:
+ * holds three things:
  *
  *   1. Batched controller steps: one call steps N independent instances,
  *      each with its own input and output (alvap_smc_step_n & co). The flight
@@ -22,6 +22,9 @@
  *      1-cosine gust plus a sampled turbulence series, the pitch program and
  *      the figures of merit of harness/analysis/metrics.py are evaluated in C too, so
  *      that a flight costs no Python at all.
+ *   3. alvap_plant_advance(): that plant alone, one control period per call,
+ *      with the wind given at every RK4 stage, for a closed loop run from
+ *      Python (one flight through `alvap run`).
  *
  * Storage: the caller owns everything (setup, per-flight data, results).
  * No heap, no globals. Loops are bounded by the sizes the caller passes
@@ -183,6 +186,26 @@ int32_t alvap_mc_fly(const alvap_mc_setup_t *setup, uint32_t kind, const void *p
  */
 int32_t alvap_mc_dryden(const double *e, const double *gain, const double *ratio, uint32_t n,
                         const double *u, uint32_t n_flights, double scale, double *out);
+
+/**
+ * One control period of the plant alone, for a caller that runs its own
+ * closed loop (the runner of `alvap run`): the RK4 integration of
+ * alvap_mc_fly() over [*t_plant, *t_plant + period_s) with delta_c held.
+ * The wind at every RK4 stage comes from the caller: stage_w[3 j + m] for
+ * substep j = 0 .. substeps-1 at t_j, t_j + h/2, t_j + h (m = 0, 1, 2), where
+ * h = period_s / substeps, t_0 = *t_plant and t_j = *t_plant + j h (the
+ * stage times of pysim.plant.Plant.advance, to the bit).
+ * Read from setup: substeps, n_knots, gravity_nonlinear, period_s,
+ * theta_launch_rad, t_knots; from flight: servo_*, gyro_*, gravity_factor,
+ * base, slope (the rest is ignored). x[6] = (v_z, q, theta, delta, y, y') is
+ * advanced in place and *t_plant by period_s; *limited is the number of RK4
+ * steps that started on the servo rate limit.
+ * Returns ALVAP_OK, ALVAP_ERR_NULL, ALVAP_MC_ERR_SETUP or ALVAP_MC_ERR_FLIGHT
+ * (then nothing is written). Cost: substeps RK4 steps.
+ */
+int32_t alvap_plant_advance(const alvap_mc_setup_t *setup, const alvap_mc_flight_t *flight,
+                            const double *stage_w, double delta_c, double *x, double *t_plant,
+                            uint32_t *limited);
 
 /** sizeof of a struct as this library was compiled: 1 setup, 2 flight,
  *  3 alvap_smc_params_t, 4 alvap_gs_params_t, 5 alvap_smc_q_params_t,

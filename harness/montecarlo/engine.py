@@ -16,7 +16,7 @@ from typing import Any
 
 import numpy as np
 
-from harness.montecarlo import cbatch
+from harness.backends import cbatch
 from harness.montecarlo.campaign import Campaign
 from harness.montecarlo.flights import build_batch, shared
 from harness.montecarlo.verdict import judge_rows

@@ -16,7 +16,7 @@ from typing import Any
 
 import numpy as np
 
-from harness.montecarlo import cbatch
+from harness.backends import cbatch
 from harness.montecarlo.campaign import Campaign
 from harness.montecarlo.sampling import STREAM_SENSORS, STREAM_TURBULENCE, flight_rng, sample_values
 from pysim.batch import truth_tables

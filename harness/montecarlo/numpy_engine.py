@@ -17,7 +17,7 @@ import math
 
 import numpy as np
 
-from harness.montecarlo import cbatch
+from harness.backends import cbatch
 from harness.montecarlo.flights import FlightBatch, Shared
 from pysim.batch import BatchPlant, BatchPlantConfig
 

@@ -136,10 +136,6 @@ def to_q(x: float, f: QFormat | str, what: str, *, positive: bool = False,
     return int(raw)
 
 
-def _sat_int32(v: int) -> int:
-    return max(INT32_MIN, min(INT32_MAX, v))
-
-
 def input_to_q(inp: ControllerInput) -> tuple[tuple[int, ...], int]:
     """SI inputs -> (raw Q values in INPUT_FIELDS order, invalid mask).
 
@@ -148,20 +144,28 @@ def input_to_q(inp: ControllerInput) -> tuple[tuple[int, ...], int]:
     """
     vals: list[int] = []
     invalid = 0
-    for name, fname in zip(INPUT_FIELDS, INPUT_FORMATS):
+    isfinite, floor = math.isfinite, math.floor
+    for name, scale, bit in _INPUT_SCALES:
         x = float(getattr(inp, name))
-        if not math.isfinite(x):
+        if not isfinite(x):
             vals.append(0)
-            invalid |= INVALID_BIT[name]
+            invalid |= bit
             continue
-        scaled = x * 2.0 ** FORMATS[fname].frac
-        if scaled >= 2.0 ** 31:
+        scaled = x * scale
+        if scaled >= _TWO31:
             vals.append(INT32_MAX)
-        elif scaled <= -(2.0 ** 31):
+        elif scaled <= -_TWO31:
             vals.append(INT32_MIN)
-        else:
-            vals.append(_sat_int32(math.floor(scaled + 0.5)))
+        else:  # floor(scaled + 0.5) >= INT32_MIN here; only the top can overflow
+            r = floor(scaled + 0.5)
+            vals.append(r if r <= INT32_MAX else INT32_MAX)
     return tuple(vals), invalid
+
+
+_TWO31 = 2.0 ** 31
+#: (field, 2^frac of its Q format, its invalid bit) in INPUT_FIELDS order.
+_INPUT_SCALES = tuple((name, 2.0 ** FORMATS[f].frac, INVALID_BIT[name])
+                      for name, f in zip(INPUT_FIELDS, INPUT_FORMATS, strict=True))
 
 
 @dataclass(frozen=True)
@@ -182,13 +186,15 @@ class QOutput:
 
 def output_to_si(o: QOutput, controller: str) -> ControllerOutput:
     """Raw Q outputs -> the SI :class:`ControllerOutput` of the runner."""
-    def si(raw: int, name: str) -> float:
-        return raw / 2.0 ** FORMATS[name].frac
-
-    e_fmt = "E" if controller == "smc" else "DE"
-    return ControllerOutput(si(o.delta_c, "CMD"), si(o.s, "S"), si(o.e, e_fmt),
-                            si(o.bl_fraction, "BLF"), si(o.integrator, "INTEG"), o.status,
+    d = _OUTPUT_SCALES
+    e = d["E"] if controller == "smc" else d["DE"]
+    return ControllerOutput(o.delta_c / d["CMD"], o.s / d["S"], o.e / e,
+                            o.bl_fraction / d["BLF"], o.integrator / d["INTEG"], o.status,
                             o.sat_count, o.reject_count)
+
+
+#: 2^frac of the output formats: SI = raw / 2^frac.
+_OUTPUT_SCALES = {n: 2.0 ** FORMATS[n].frac for n in ("CMD", "S", "E", "DE", "BLF", "INTEG")}
 
 
 # ---- parameters ---------------------------------------------------------

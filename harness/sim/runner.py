@@ -20,6 +20,7 @@ from harness.backends.base import Backend, ControllerInput, ControllerOutput
 from harness.config import RunConfig, Tuning, load_tuning
 from harness.errors import AlvapError, ConfigError, RunError
 from harness.onboard.vehicle_check import check_onboard
+from harness.sim.cplant import make_plant
 from harness.sim.records import COLUMNS, Records
 from pysim.plant import Plant
 from pysim.program import PitchProgram
@@ -65,6 +66,8 @@ class Setup:
     plant: Plant
     program: PitchProgram
     sensors: Sensors
+    #: who integrates the plant: "c" (harness.sim.cplant) or "python" (pysim)
+    plant_engine: str = "python"
 
     @classmethod
     def from_config(cls, cfg: RunConfig) -> Setup:
@@ -72,9 +75,10 @@ class Setup:
         tuning = load_tuning(cfg.tuning_file, cfg.tuning_overrides, cfg.source)
         check_duration(cfg, vehicle)
         check_onboard(vehicle, tuning, (cfg.arithmetic,), (cfg.controller,))
-        plant = Plant(vehicle, cfg.plant, make_wind(cfg), cfg.uncertainty,
-                      allow_sign_change=cfg.allow_sign_change)
-        return cls(cfg, vehicle, tuning, plant, PitchProgram(vehicle), Sensors(cfg.sensors))
+        plant, engine = make_plant(cfg.plant_engine, vehicle, cfg.plant, make_wind(cfg),
+                                   cfg.uncertainty, allow_sign_change=cfg.allow_sign_change)
+        return cls(cfg, vehicle, tuning, plant, PitchProgram(vehicle), Sensors(cfg.sensors),
+                   engine)
 
 
 def check_duration(cfg: RunConfig, vehicle: Vehicle) -> None:
@@ -105,12 +109,14 @@ def run(setup: Setup, backend: Backend, *, input_filter: InputFilter | None = No
     plant.reset()
     sens.reset()
     backend.reset()
-    cols = {c: np.zeros(n) for c in COLUMNS}
+    rows: list[tuple[float, ...]] = []
+    add = rows.append
+    command = prog.command
     k = 0
     try:
         for k in range(n):
             t = k * T
-            q_c, qdot_c, theta_c = prog.command(t)
+            q_c, qdot_c, theta_c = command(t)
             tr = plant.truth()  # the true state at t (pysim.plant.PlantTruth)
             qm, thm, vzm = sens.measure(tr.gyro, tr.theta, tr.v_z)
             inp = ControllerInput(t, q_c, qdot_c, theta_c, qm, thm, vzm)
@@ -123,26 +129,24 @@ def run(setup: Setup, backend: Backend, *, input_filter: InputFilter | None = No
             if not (math.isfinite(dc)):
                 raise RunAborted(f"{cfg.name}: cycle {k} (t = {t:.3f} s): controller "
                                  f"{backend.name} returned a non-finite command",
-                                 _finish(cols, k, setup, backend))
-            row = (t, q_c, qdot_c, theta_c, qm, thm, vzm, tr.q, tr.theta, tr.v_z, tr.delta, dc,
-                   tr.w, tr.alpha, tr.qbar_alpha, tr.rate_limited_s,
-                   out.s, out.e, out.bl_fraction, out.integrator, out.status, out.sat_count,
-                   out.reject_count)
-            for c, v in zip(cols.values(), row):
-                c[k] = v
+                                 _finish(rows, setup, backend))
+            add((t, q_c, qdot_c, theta_c, qm, thm, vzm, tr.q, tr.theta, tr.v_z, tr.delta, dc,
+                 tr.w, tr.alpha, tr.qbar_alpha, tr.rate_limited_s,
+                 out.s, out.e, out.bl_fraction, out.integrator, out.status, out.sat_count,
+                 out.reject_count))
             plant.advance(dc, T, cfg.substeps)
     except RunAborted:
         raise
     except AlvapError as exc:
         raise RunAborted(f"{cfg.name}: cycle {k} (t = {k * T:.3f} s): {exc}",
-                         _finish(cols, k, setup, backend)) from exc
-    return _finish(cols, n, setup, backend)
+                         _finish(rows, setup, backend)) from exc
+    return _finish(rows, setup, backend)
 
 
-def _finish(cols: dict[str, np.ndarray], k: int, setup: Setup,
-            backend: Backend) -> Records:
-    """Records of the first k cycles."""
-    d = {c: v[:k].copy() for c, v in cols.items()}
+def _finish(rows: list[tuple[float, ...]], setup: Setup, backend: Backend) -> Records:
+    """Records of the cycles logged so far (one row per cycle, COLUMNS order)."""
+    a = np.array(rows, dtype=np.float64).reshape(len(rows), len(COLUMNS))
+    d = {c: a[:, j].copy() for j, c in enumerate(COLUMNS)}
     return Records(d, _meta(setup, backend))
 
 
@@ -150,7 +154,8 @@ def _meta(setup: Setup, backend: Backend) -> dict[str, object]:
     c = setup.cfg
     return {"name": c.name, "controller": c.controller, "arithmetic": c.arithmetic,
             "backend": backend.name, "rate_hz": setup.tuning.rate_hz,
-            "substeps": c.substeps, "vehicle": setup.vehicle.source,
+            "substeps": c.substeps, "plant_engine": setup.plant_engine,
+            "vehicle": setup.vehicle.source,
             "tuning": setup.tuning.source, "uncertainty": dict(c.uncertainty),
             "wind": c.wind.type}
 

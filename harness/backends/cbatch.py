@@ -85,6 +85,9 @@ def load(path: str | None = None) -> C.CDLL:
         fn = getattr(lib, name)
         fn.restype = C.c_int32
         fn.argtypes = [C.c_void_p, C.c_void_p, C.c_void_p, U32]
+    lib.alvap_plant_advance.restype = C.c_int32
+    lib.alvap_plant_advance.argtypes = [C.POINTER(McSetup), C.POINTER(McFlight), C.c_void_p, D,
+                                        PD, C.POINTER(D), C.POINTER(U32)]
     lib.alvap_mc_dryden.restype = C.c_int32
     lib.alvap_mc_dryden.argtypes = [PD, PD, PD, U32, PD, U32, D, PD]
     for sid, cls in ((1, McSetup), (2, McFlight)):
