@@ -12,7 +12,7 @@ it loads it.
 from __future__ import annotations
 
 import ctypes as C
-from dataclasses import dataclass
+from typing import NamedTuple
 
 #: ALVAP_TABLE_MAX: most points of an on-board table.
 TABLE_MAX = 64
@@ -65,10 +65,10 @@ INPUT_FIELDS = ("t_s", "q_c", "qdot_c", "theta_c", "q", "theta", "v_z")
 INVALID_BIT = {name: 1 << k for k, name in enumerate(INPUT_FIELDS)}
 
 
-@dataclass(frozen=True, slots=True)
-class ControllerInput:
+class ControllerInput(NamedTuple):
     """Inputs of one control cycle in SI units (rad, rad/s, m/s): the runner's
-    view of alvap_input_t / alvap_input_q_t."""
+    view of alvap_input_t / alvap_input_q_t. Immutable (a named tuple: made
+    once per cycle, about 10x cheaper than a frozen dataclass)."""
 
     t_s: float
     q_c: float
@@ -79,9 +79,8 @@ class ControllerInput:
     v_z: float
 
 
-@dataclass(frozen=True, slots=True)
-class ControllerOutput:
-    """Outputs of one control cycle; fields a law lacks are 0."""
+class ControllerOutput(NamedTuple):
+    """Outputs of one control cycle; fields a law lacks are 0. Immutable."""
 
     delta_c: float
     s: float = 0.0

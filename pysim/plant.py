@@ -39,6 +39,7 @@ import math
 from bisect import bisect_right
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
@@ -48,9 +49,9 @@ from pysim.vehicle import COEFFICIENTS, Vehicle
 G0 = 9.80665
 
 
-@dataclass(frozen=True, slots=True)
-class PlantTruth:
-    """The true plant state at time ``t_s`` (SI units, angles in rad)."""
+class PlantTruth(NamedTuple):
+    """The true plant state at time ``t_s`` (SI units, angles in rad).
+    Immutable (a named tuple: made once per control cycle)."""
 
     t_s: float
     v_z: float             # normal velocity [m/s]

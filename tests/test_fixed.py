@@ -167,7 +167,7 @@ def test_non_finite_input_holds_the_last_command(tuning, vehicle, ctl):
     c = _make(ctl, tuning, vehicle)
     good = ControllerInput(60.0, 0.01, 0.0, 0.5, 0.0, 0.499, 5.0)
     d0 = c.step(good)
-    bad = replace(good, q=math.nan)
+    bad = good._replace(q=math.nan)
     o = c.step(bad)
     assert o.status & STATUS_INPUT_REJECTED
     assert o.delta_c == d0.delta_c and o.integrator == d0.integrator

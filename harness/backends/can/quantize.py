@@ -6,7 +6,6 @@ with ctypes runs."""
 
 from __future__ import annotations
 
-from dataclasses import replace
 from functools import cache
 
 from harness.backends.base import ControllerInput, ControllerOutput
@@ -29,4 +28,4 @@ def quantize_input(inp: ControllerInput) -> ControllerInput:
 
 def quantize_output(out: ControllerOutput) -> ControllerOutput:
     """The command as the plant decodes it from the bus."""
-    return replace(out, delta_c=shared_codec().quantize(CMD, "DeltaC", out.delta_c))
+    return out._replace(delta_c=shared_codec().quantize(CMD, "DeltaC", out.delta_c))
