@@ -121,6 +121,8 @@ class Campaign:
     rule: dict[str, float]
     rule_applies_to: tuple[str, ...]
     raw: dict[str, Any] = field(repr=False, compare=False, default_factory=dict)
+    #: [correlation] pairs (a, b, rho) between dispersed inputs (Gaussian copula).
+    correlation: tuple[tuple[str, str, float], ...] = ()
 
     @property
     def variants(self) -> list[tuple[str, str]]:
@@ -235,10 +237,10 @@ def _check_range(src: str, p: Param, lo: float | None, lo_strict: bool = True) -
 
 def parse_campaign(data: dict[str, Any], src: str = "<campaign>",
                    base: Path | None = None) -> Campaign:
-    top = set(data) - {"campaign", "dispersion", "requirements", "rule"}
+    top = set(data) - {"campaign", "dispersion", "correlation", "requirements", "rule"}
     if top:
         raise ConfigError(f"{src}: unknown section(s) {', '.join(sorted(top))} "
-                          "(campaign, dispersion, requirements, rule)")
+                          "(campaign, dispersion, correlation, requirements, rule)")
     c = data.get("campaign")
     if not isinstance(c, dict):
         raise ConfigError(f"{src}: missing [campaign] section")
@@ -384,7 +386,58 @@ def parse_campaign(data: dict[str, Any], src: str = "<campaign>",
                     gravity=gravity, vehicle_file=path("vehicle"), tuning_file=path("tuning"),
                     severity=severity, params=tuple(params), requirements=reqs,
                     requirements_file=path("requirements_file"), rule=rule,
-                    rule_applies_to=tuple(applies), raw=data)
+                    rule_applies_to=tuple(applies), raw=data,
+                    correlation=parse_correlation(src, data.get("correlation", {}), params))
+
+
+def parse_correlation(src: str, sec: Any, params: list[Param]) -> tuple[tuple[str, str, float],
+                                                                         ...]:
+    """``[correlation] pairs = [{ a = "coef.Z_V", b = "coef.M_VZ", rho = 0.8 }, ...]``:
+    correlation between the standard-normal scores of two dispersed inputs
+    (a Gaussian copula: every input keeps its own distribution). Refused: an
+    input that is not dispersed, a pair twice, |rho| >= 1, and a set of
+    pairs that no joint distribution has (matrix not positive definite)."""
+    import numpy as np
+
+    if not isinstance(sec, dict) or set(sec) - {"pairs"}:
+        raise ConfigError(f"{src}: [correlation] takes one key, pairs = [{{ a = ..., b = ..., "
+                          "rho = ... }, ...]")
+    pairs = sec.get("pairs", [])
+    if not isinstance(pairs, list):
+        raise ConfigError(f"{src}: correlation.pairs must be a list of {{ a, b, rho }} tables")
+    dispersed = [p.name for p in params if not p.dist.fixed]
+    out: list[tuple[str, str, float]] = []
+    seen: set[frozenset[str]] = set()
+    for i, e in enumerate(pairs):
+        where = f"correlation.pairs[{i}]"
+        if not isinstance(e, dict) or set(e) != {"a", "b", "rho"}:
+            raise ConfigError(f"{src}: {where}: must be a table with exactly a, b and rho")
+        a, b = e["a"], e["b"]
+        for k, name in (("a", a), ("b", b)):
+            if name not in dispersed:
+                raise ConfigError(f"{src}: {where}.{k}: {name!r} is not a dispersed input "
+                                  f"(dispersed: {', '.join(dispersed) or 'none'})")
+        if a == b or frozenset((a, b)) in seen:
+            raise ConfigError(f"{src}: {where}: {a} and {b}: a pair of two different inputs, "
+                              "given once")
+        seen.add(frozenset((a, b)))
+        rho = float(_num(src, f"{where}.rho", e["rho"]))
+        if not -1.0 < rho < 1.0:
+            raise ConfigError(f"{src}: {where}.rho: {rho:g} must be inside (-1, 1)")
+        out.append((a, b, rho))
+    if out:
+        names = sorted({n for a, b, _ in out for n in (a, b)}, key=dispersed.index)
+        r = np.eye(len(names))
+        for a, b, rho in out:
+            i, j = names.index(a), names.index(b)
+            r[i, j] = r[j, i] = rho
+        try:
+            np.linalg.cholesky(r)
+        except np.linalg.LinAlgError:
+            raise ConfigError(f"{src}: [correlation]: these correlations cannot hold together "
+                              f"(the matrix over {', '.join(names)} is not positive "
+                              "definite)") from None
+    return tuple(out)
 
 
 def load_campaign(path: str | Path, *, flights: int | None = None,

@@ -21,7 +21,7 @@ import numpy as np
 from harness.montecarlo.campaign import Campaign
 from harness.montecarlo.engine import METRIC_UNITS
 from harness.montecarlo.results import ResultStore
-from harness.montecarlo.sampling import unit_design
+from harness.montecarlo.sampling import correlate, unit_design
 from harness.montecarlo.verdict import campaign_rule, requirements
 
 KEY_METRICS = ("rate_err_max", "angle_err_max", "alpha_peak", "qbar_alpha_peak", "delta_peak")
@@ -69,7 +69,8 @@ def analyse(c: Campaign, store: ResultStore) -> dict[str, Any]:
     rep["percentiles"] = pct
     # worst flights
     dispersed = [p.name for p in c.dispersed]
-    u_all = unit_design(c, 0, c.flights) if dispersed else np.zeros((c.flights, 0))
+    u_all = (correlate(c, unit_design(c, 0, c.flights)) if dispersed
+             else np.zeros((c.flights, 0)))
     worst: dict[str, list[dict[str, Any]]] = {}
     for v in variants:
         idx = np.nonzero(rows["variant"] == v)[0]
@@ -138,7 +139,11 @@ def sensitivity(c: Campaign, rows: dict[str, np.ndarray], variants: list[str],
                     continue
                 rho = spearmanr(X[ok, j], y[ok]).statistic
                 entry["spearman"][name] = float(rho) if np.isfinite(rho) else 0.0
-            if ok.sum() >= 64 and m in ("angle_err_max", "severity"):
+            if c.correlation and m in ("angle_err_max", "severity"):
+                entry["rbd_fast_error"] = ("skipped: the campaign correlates inputs and "
+                                           "RBD-FAST assumes independent ones; rank "
+                                           "correlations are shared by correlated inputs")
+            elif ok.sum() >= 64 and m in ("angle_err_max", "severity"):
                 try:
                     from SALib.analyze import rbd_fast
 

@@ -10,6 +10,12 @@ One campaign seed drives everything. Flight k's unit-cube point:
   ``seed``; the stratification needs n, so flight k comes from (seed, k, n)
   (regenerating the n x d design costs milliseconds).
 
+Correlated inputs (``[correlation]``): the unit-cube columns of the inputs
+in a pair go through a Gaussian copula, row by row (z = Phi^-1(u), z' = L z
+with L L^T the correlation matrix, u' = Phi(z')): every input keeps its
+distribution, flight k still depends on its own row only, and a Latin
+hypercube keeps its stratification on the uncorrelated columns.
+
 Noise streams of flight k (sensor noise, turbulence) are
 ``default_rng([seed, k, 1])`` and ``[seed, k, 2]``, so they never depend on
 the design, the chunking or the worker.
@@ -58,9 +64,31 @@ def unit_design(c: Campaign, start: int, stop: int) -> np.ndarray:
     return _lhs(c.seed, d, c.flights)[start:stop].copy()
 
 
+def correlate(c: Campaign, u: np.ndarray) -> np.ndarray:
+    """The design rows ``u`` (columns in ``c.dispersed`` order) with the
+    campaign's correlations imposed (Gaussian copula); ``u`` itself if none."""
+    if not c.correlation:
+        return u
+    from scipy.stats import norm
+
+    order = [p.name for p in c.dispersed]
+    names = sorted({n for a, b, _ in c.correlation for n in (a, b)}, key=order.index)
+    r = np.eye(len(names))
+    for a, b, rho in c.correlation:
+        i, j = names.index(a), names.index(b)
+        r[i, j] = r[j, i] = rho
+    low = np.linalg.cholesky(r)
+    cols = [order.index(n) for n in names]
+    tiny = np.finfo(np.float64).tiny
+    z = norm.ppf(np.clip(u[:, cols], tiny, 1.0 - 2.0 ** -53))
+    out = u.copy()
+    out[:, cols] = norm.cdf(z @ low.T)
+    return out
+
+
 def sample_values(c: Campaign, start: int, stop: int) -> dict[str, np.ndarray]:
     """Every parameter's value for flights start..stop-1 (fixed ones repeated)."""
-    u = unit_design(c, start, stop)
+    u = correlate(c, unit_design(c, start, stop))
     out: dict[str, np.ndarray] = {}
     j = 0
     m = stop - start
