@@ -346,3 +346,31 @@ def test_killed_node_stops_the_run_naming_the_cycle_and_keeps_logs(tmp_path: Pat
     frames = read_candump(tmp_path / "frames.log")
     assert len(frames) >= 5 * kill_at
     assert (tmp_path / "frames.csv").read_text().count("\n") == len(frames) + 1
+
+
+# ---- the command line ---------------------------------------------------------------
+
+def test_cli_can_run_writes_a_complete_folder_with_its_manifest(tmp_path: Path) -> None:
+    import hashlib
+    import json
+    import sys
+
+    out = tmp_path / "can_gust"
+    repo = Path(__file__).resolve().parents[1]
+    r = subprocess.run([sys.executable, "-m", "harness.cli", "can", "run",
+                        str(CASES_DIR / "gust.toml"), "--duration", "2", "--compare",
+                        "--out", str(out)], capture_output=True, text=True, timeout=600,
+                       cwd=repo)
+    assert r.returncode == 0, r.stderr
+    assert f"frames logged in {out}" in r.stdout          # the final folder, not the staging one
+    man = json.loads((out / "manifest.json").read_text())
+    assert man["tool"] == "alvap" and man["status"] == "complete"
+    listed = {f["path"]: f for f in man["files"]}
+    assert {"records.csv", "frames.log", "can_report.json"} <= set(listed)
+    for name, f in listed.items():
+        assert hashlib.sha256((out / name).read_bytes()).hexdigest() == f["sha256"], name
+    rep = json.loads((out / "can_report.json").read_text())
+    assert rep["log_dir"] == str(out)
+    assert rep["compare_ctypes_quantized"]["max_abs_delta_c_diff_rad"] == 0.0
+    assert rep["compare_ctypes_quantized"]["cycles"] == 200
+    assert not list(tmp_path.glob(".can_gust.partial-*"))  # no staging folder left

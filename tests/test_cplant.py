@@ -141,3 +141,18 @@ def test_plant_engine_of_a_config_file(tmp_path):
     p.write_text("[run]\ncontroller = 'smc'\n[plant]\nengine = 'fortran'\n")
     with pytest.raises(ConfigError, match=r"r\.toml: plant\.engine"):
         load_run_config(p)
+
+
+def test_a_batch_library_without_the_plant_step_is_named_not_a_traceback(monkeypatch):
+    from harness.backends import cbatch
+    from harness.locate import library_path
+
+    # the flight library stands for a build older than the package: it has none
+    # of the batch functions
+    monkeypatch.setenv("ALVAP_BATCH_LIB", str(library_path()))
+    cbatch.load.cache_clear()
+    try:
+        with pytest.raises(cbatch.BatchLibraryError, match="lacks alvap_mc_sizeof.*rebuild"):
+            cbatch.load()
+    finally:
+        cbatch.load.cache_clear()

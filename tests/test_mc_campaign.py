@@ -200,3 +200,41 @@ def test_cli_exit_status_follows_the_campaign_rule(tmp_path):
     # the re-flown flight (scalar reference path) reproduces the campaign row
     rel = float(r.stdout.split("max relative difference ")[1].split(")")[0])
     assert rel < 1e-9
+
+
+def test_results_folder_gets_a_manifest_and_a_foreign_folder_is_refused(tmp_path):
+    import hashlib
+    import json
+
+    p = _campaign(tmp_path, "m", flights=4, chunk=2, rate=0.01)
+    out = tmp_path / "out"
+    r = subprocess.run([sys.executable, "-m", "harness.cli", "montecarlo", str(p), "--out",
+                        str(out), "--executor", "serial", "-q", "--no-figures"],
+                       capture_output=True, text=True, check=False)
+    assert r.returncode == 0, r.stderr
+    man = json.loads((out / "manifest.json").read_text())
+    assert man["status"] == "complete" and man["fingerprint"] == load_campaign(p).fingerprint()
+    paths = {f["path"]: f["sha256"] for f in man["files"]}
+    assert {"campaign.json", "report.md", "report.json"} <= set(paths)
+    assert sum(x.startswith("rows/part-") for x in paths) == 2
+    for rel, digest in paths.items():
+        assert hashlib.sha256((out / rel).read_bytes()).hexdigest() == digest, rel
+    # interrupted: the manifest says partial and why
+    c = load_campaign(p)
+    with pytest.raises(Interrupted):
+        run_campaign(c, tmp_path / "part", executor="serial", progress=False, stop_after=1)
+    # (run_campaign alone writes no manifest; the command does, on both paths)
+    from harness.montecarlo.cli import _manifest
+
+    _manifest(tmp_path / "part", c, status="partial", reason="stopped after 1 chunk(s)")
+    assert json.loads((tmp_path / "part" / "manifest.json").read_text())["status"] == "partial"
+    assert (tmp_path / "part" / "PARTIAL").is_file()
+    # a non-empty folder that holds no campaign is not written into
+    other = tmp_path / "notes"
+    other.mkdir()
+    (other / "mine.txt").write_text("keep")
+    r = subprocess.run([sys.executable, "-m", "harness.cli", "montecarlo", str(p), "--out",
+                        str(other), "--executor", "serial", "-q"], capture_output=True,
+                       text=True, check=False)
+    assert r.returncode == 2 and "holds no campaign" in r.stderr
+    assert sorted(x.name for x in other.iterdir()) == ["mine.txt"]

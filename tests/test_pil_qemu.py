@@ -273,3 +273,31 @@ def test_no_qemu_outlives_its_host_on_ctrl_c_or_kill(built: None, sig: int) -> N
         if child.poll() is None:
             child.kill()
             child.wait()
+
+
+def test_cli_pil_out_is_a_complete_folder_with_its_manifest(built: None, tmp_path: Path) -> None:
+    import hashlib
+    import json
+
+    out = tmp_path / "pil"
+    r = subprocess.run([sys.executable, "-m", "harness.cli", "pil", "--core", "m3", "--cases",
+                        "gust", "--controllers", "smc", "--duration", "1", "--out", str(out)],
+                       capture_output=True, text=True, timeout=600,
+                       cwd=Path(__file__).resolve().parents[1])
+    assert r.returncode == 0, r.stderr
+    man = json.loads((out / "manifest.json").read_text())
+    assert man["status"] == "complete"
+    assert sorted(f["path"] for f in man["files"]) == ["pil.json", "pil.md"]
+    for f in man["files"]:
+        assert hashlib.sha256((out / f["path"]).read_bytes()).hexdigest() == f["sha256"]
+    flown = json.loads((out / "pil.json").read_text())["flights"]
+    assert len(flown) == 1 and flown[0]["bit_exact"] is True
+    # a folder alvap did not write is refused before anything is built or flown
+    other = tmp_path / "notes"
+    other.mkdir()
+    (other / "mine.txt").write_text("keep")
+    r = subprocess.run([sys.executable, "-m", "harness.cli", "pil", "--core", "m3", "--out",
+                        str(other)], capture_output=True, text=True, timeout=120,
+                       cwd=Path(__file__).resolve().parents[1])
+    assert r.returncode == 2 and "was not written by alvap" in r.stderr
+    assert "building" not in r.stderr and (other / "mine.txt").read_text() == "keep"

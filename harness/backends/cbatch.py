@@ -68,6 +68,12 @@ def library_path() -> Path:
         raise BatchLibraryError(str(exc)) from None
 
 
+#: Every function of the library this binding calls.
+_FUNCTIONS = ("alvap_mc_sizeof", "alvap_mc_fly", "alvap_smc_step_n", "alvap_gs_step_n",
+              "alvap_smc_q_step_n", "alvap_gs_q_step_n", "alvap_plant_advance",
+              "alvap_mc_dryden")
+
+
 @cache
 def load(path: str | None = None) -> C.CDLL:
     p = Path(path) if path else library_path()
@@ -75,6 +81,10 @@ def load(path: str | None = None) -> C.CDLL:
         lib = C.CDLL(str(p))
     except OSError as exc:
         raise BatchLibraryError(f"{p}: cannot load: {exc}") from None
+    missing = [f for f in _FUNCTIONS if not hasattr(lib, f)]
+    if missing:
+        raise BatchLibraryError(f"{p}: lacks {', '.join(missing)}: a build older than this "
+                                "package; rebuild it (cmake --build) or reinstall")
     lib.alvap_mc_sizeof.restype = U32
     lib.alvap_mc_sizeof.argtypes = [U32]
     lib.alvap_mc_fly.restype = C.c_int32

@@ -13,9 +13,12 @@ import json
 import math
 import sys
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from harness.errors import EXIT_FAILED, EXIT_USAGE, guarded
+
+if TYPE_CHECKING:
+    from harness.report.output import OutputDir
 
 
 def _err(msg: str) -> int:
@@ -53,6 +56,8 @@ def _can_run(args: argparse.Namespace) -> int:
     from harness.backends.can.quantize import quantize_input, quantize_output
     from harness.backends.can.vcan import have_interface
     from harness.config import load_run_config
+    from harness.report.output import OutputDir
+    from harness.report.provenance import provenance
     from harness.sim.runner import RunAborted, Setup, run
 
     cfg = load_run_config(args.config)
@@ -66,49 +71,57 @@ def _can_run(args: argparse.Namespace) -> int:
         if not (math.isfinite(args.duration) and args.duration > 0):
             return _err("--duration must be > 0")
         cfg = cfg.with_(duration_s=float(args.duration))
-    out = Path(args.out) if args.out else Path("out") / f"can_{cfg.name}"
-    out.mkdir(parents=True, exist_ok=True)
-    changes["log_dir"] = str(out)
     ccfg = replace(ccfg, **changes)
     if not have_interface(ccfg.channel):
         return _err(f"no CAN interface {ccfg.channel}: 'alvap vcan up' (root) or run "
                     f"inside 'alvap vcan vm -- alvap can run {args.config}'")
     setup = Setup.from_config(cfg)
-    backend = make_can_backend(cfg.controller, cfg.arithmetic, setup.tuning, setup.vehicle,
-                               ccfg)
-    status = 0
-    try:
+    prov = provenance(vehicle=setup.vehicle.source, tuning=setup.tuning,
+                      arithmetic=cfg.arithmetic, backend=f"can-{ccfg.mode}",
+                      command=" ".join(["alvap", *sys.argv[1:]]))
+    prov["run_config"] = cfg.source
+    # Everything is written into a staging folder that replaces --out when the
+    # run ends (harness.report.output): a failed run commits what it logged as
+    # "partial", a crash leaves the old folder as it was.
+    with OutputDir(args.out or Path("out") / f"can_{cfg.name}") as out:
+        backend = make_can_backend(cfg.controller, cfg.arithmetic, setup.tuning, setup.vehicle,
+                                   replace(ccfg, log_dir=str(out.stage)))
+        status = 0
         try:
-            rec = run(setup, backend)
-        except RunAborted as exc:
-            exc.records.to_csv(out / "records.csv")
-            backend.close()
-            _write_report(out, backend.report(), None)
-            print(f"alvap: error: {exc} (logs in {out})", file=sys.stderr)
-            return EXIT_FAILED
-        rec.to_csv(out / "records.csv")
-    finally:
-        backend.close()
-    report = backend.report()
-    cmp: dict[str, Any] | None = None
-    if args.compare:
-        import numpy as np
-
-        from harness.sim.runner import make_backend
-
-        ref_backend = make_backend(cfg.with_(backend="ctypes"), setup.tuning, setup.vehicle)
-        try:
-            ref = run(Setup.from_config(cfg), ref_backend, input_filter=quantize_input,
-                      output_filter=quantize_output)
+            try:
+                rec = run(setup, backend)
+            except RunAborted as exc:
+                exc.records.to_csv(out.path("records.csv"))
+                backend.close()
+                _write_report(out, backend.report(), None)
+                final = out.commit(status="partial", reason=str(exc), info={"provenance": prov})
+                print(f"alvap: error: {exc} (logs in {final})", file=sys.stderr)
+                return EXIT_FAILED
+            rec.to_csv(out.path("records.csv"))
         finally:
-            ref_backend.close()
-        d = np.abs(rec["delta_c"] - ref["delta_c"][: len(rec)])
-        cmp = {"cycles": int(d.size), "max_abs_delta_c_diff_rad": float(d.max()),
-               "identical_cycles": int(np.count_nonzero(d == 0.0))}
-        report["compare_ctypes_quantized"] = cmp
-        if ccfg.mode == "lockstep" and d.max() != 0.0:
-            status = EXIT_FAILED
-    _write_report(out, report, cmp)
+            backend.close()
+        report = backend.report()
+        cmp: dict[str, Any] | None = None
+        if args.compare:
+            import numpy as np
+
+            from harness.sim.runner import make_backend
+
+            ref_backend = make_backend(cfg.with_(backend="ctypes"), setup.tuning, setup.vehicle)
+            try:
+                ref = run(Setup.from_config(cfg), ref_backend, input_filter=quantize_input,
+                          output_filter=quantize_output)
+            finally:
+                ref_backend.close()
+            d = np.abs(rec["delta_c"] - ref["delta_c"][: len(rec)])
+            cmp = {"cycles": int(d.size), "max_abs_delta_c_diff_rad": float(d.max()),
+                   "identical_cycles": int(np.count_nonzero(d == 0.0))}
+            report["compare_ctypes_quantized"] = cmp
+            if ccfg.mode == "lockstep" and d.max() != 0.0:
+                status = EXIT_FAILED
+        _write_report(out, report, cmp)
+        final = out.commit(info={"provenance": prov})
+    report["log_dir"] = str(final)
     _print_summary(report)
     if status:
         print("alvap: error: lockstep CAN run differs from ctypes with the same quantization",
@@ -117,10 +130,11 @@ def _can_run(args: argparse.Namespace) -> int:
     return 0
 
 
-def _write_report(out: Path, report: dict[str, Any], cmp: dict[str, Any] | None) -> None:
+def _write_report(out: OutputDir, report: dict[str, Any], cmp: dict[str, Any] | None) -> None:
     from harness.report.atomic import write_text
 
-    write_text(out / "can_report.json", json.dumps(report, indent=2, default=str) + "\n")
+    report = dict(report, log_dir=str(out.target))  # where the logs are once committed
+    write_text(out.path("can_report.json"), json.dumps(report, indent=2, default=str) + "\n")
 
 
 def _print_summary(r: dict[str, Any]) -> None:

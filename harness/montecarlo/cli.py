@@ -93,6 +93,7 @@ def _cmd(args: argparse.Namespace) -> int:
                          scheduler=args.scheduler, fmt=args.format, resume=not args.fresh,
                          progress=not args.quiet)
     except Interrupted as exc:
+        _manifest(out, c, status="partial", reason=str(exc))
         print(f"alvap: {exc}", file=sys.stderr)
         return EXIT_INTERRUPTED
     rt = s.flights_flown * c.duration_s * len(c.variants) / max(s.wall_s, 1e-9)
@@ -112,9 +113,22 @@ def _report(args: argparse.Namespace, c: Any, out: Path) -> int:
               f"[{d['wilson_low']:.2%}, {d['wilson_high']:.2%}])"
               f"{'' if d['applies'] else ' (not judged)'}")
     holds = rep["rule"]["holds"]
+    _manifest(out, c)
     print(f"campaign rule (lower bound >= {rep['rule']['min_pass_rate']:.1%}): "
           f"{'holds' if holds else 'does not hold'}; report: {out / 'report.md'}")
     return 0 if holds else 1
+
+
+def _manifest(out: Path, c: Any, *, status: str = "complete", reason: str = "") -> None:
+    """manifest.json of the results folder (written in place, so that a rerun
+    resumes): every file with its SHA-256; "partial" with the reason when the
+    campaign stopped early."""
+    from harness.report.output import write_manifest
+
+    if out.is_dir():
+        write_manifest(out, status=status, reason=reason,
+                       info={"command": " ".join(["alvap", *sys.argv[1:]]),
+                             "campaign": c.source, "fingerprint": c.fingerprint()})
 
 
 def campaign_of(out: Path) -> Any:
@@ -208,6 +222,7 @@ def refly(args: argparse.Namespace, c: Any, out: Path) -> int:
             _refly_figure(rec, dest / f"{name}.png", f"{c.name}: flight {k}, {v}")
         except Exception:  # noqa: BLE001 - the log is the product; a figure is a bonus
             pass
+    _manifest(out, c)
     print(f"{len(todo)} flight(s) re-flown with full logs in {dest}")
     return 0
 

@@ -115,6 +115,12 @@ class ResultStore:
     def begin(self, description: dict[str, Any], *, resume: bool) -> None:
         """Create the folder, or check that it holds the same campaign."""
         meta = self.out / "campaign.json"
+        if not meta.is_file() and self.out.is_dir() and any(self.out.iterdir()):
+            raise ConfigError(f"--out {self.out}: folder exists, is not empty and holds no "
+                              "campaign (no campaign.json); choose a new or empty folder")
+        # The folder changes from here: a manifest of an earlier run would lie
+        # if this one stopped early (the end of the command writes it anew).
+        (self.out / "manifest.json").unlink(missing_ok=True)
         if meta.is_file():
             old = json.loads(meta.read_text(encoding="utf-8"))
             same = (old.get("fingerprint") == description["fingerprint"]

@@ -68,6 +68,28 @@ def _listed_top(manifest: Path) -> set[str] | None:
         return None
 
 
+def write_manifest(folder: Path, *, status: str = "complete", reason: str = "",
+                   info: dict[str, Any] | None = None) -> Path:
+    """Write ``manifest.json`` of ``folder`` (last): every file in it with its
+    size and SHA-256, the status and ``info``; with status ``"partial"`` also
+    a file ``PARTIAL`` stating why. For folders written in place (a Monte Carlo
+    results folder, which a rerun resumes) as for :meth:`OutputDir.commit`."""
+    if status not in ("complete", "partial"):
+        raise ValueError(f"status {status!r}")
+    if status == "partial":
+        write_text(folder / PARTIAL, f"PARTIAL: {reason}\n")
+    else:
+        (folder / PARTIAL).unlink(missing_ok=True)
+    names = sorted(str(p.relative_to(folder)) for p in folder.rglob("*")
+                   if p.is_file() and p.name != MANIFEST)
+    files = [{"path": f, "bytes": (folder / f).stat().st_size,
+              "sha256": sha256_file(folder / f)} for f in names]
+    manifest = {"tool": "alvap", "status": status, "reason": reason, **(info or {}),
+                "files": files}
+    write_text(folder / MANIFEST, json.dumps(manifest, indent=2) + "\n")
+    return folder / MANIFEST
+
+
 class OutputDir:
     """A fresh staging folder for one command's output (see the module doc).
 
@@ -140,13 +162,7 @@ class OutputDir:
         """Write the manifest (last) and move the folder into place."""
         if status not in ("complete", "partial"):
             raise ValueError(f"status {status!r}")
-        if status == "partial":
-            write_text(self.stage / PARTIAL, f"PARTIAL: {reason}\n")
-        files = [{"path": f, "bytes": (self.stage / f).stat().st_size,
-                  "sha256": sha256_file(self.stage / f)} for f in self.files()]
-        manifest = {"tool": "alvap", "status": status, "reason": reason, **(info or {}),
-                    "files": files}
-        write_text(self.stage / MANIFEST, json.dumps(manifest, indent=2) + "\n")
+        write_manifest(self.stage, status=status, reason=reason, info=info)
         self._check_target()
         t = self.target
         if t.exists():

@@ -10,11 +10,12 @@ from __future__ import annotations
 import argparse
 import json
 import sys
-from pathlib import Path
 from typing import TYPE_CHECKING
 
 from harness.config import PAPER_CASES
 from harness.errors import UsageError
+from harness.report.atomic import write_text
+from harness.report.output import OutputDir
 
 from . import images
 
@@ -52,8 +53,6 @@ def verdict(results: list[flights.FlightResult]) -> list[str]:
 
 
 def cmd_pil(args: argparse.Namespace) -> int:
-    from . import flights
-    from .target import qemu_binary
 
     cores = [c for part in args.core for c in part.split(",") if c]
     bad = [c for c in cores if c not in images.CORE_NAMES]
@@ -68,6 +67,21 @@ def cmd_pil(args: argparse.Namespace) -> int:
     if args.duration is not None and args.duration <= 0:
         raise UsageError(f"--duration {args.duration}: must be > 0")
     sel = images_for(cores, args.fma)
+    # --out is checked before anything is built or flown; its files are
+    # written into a staging folder that replaces it when complete.
+    out = OutputDir(args.out) if args.out else None
+    try:
+        return _build_and_fly(args, sel, cases, out)
+    finally:
+        if out is not None:
+            out.discard()
+
+
+def _build_and_fly(args: argparse.Namespace, sel: list[tuple[str, str, str]], cases: list[str],
+                   out: OutputDir | None) -> int:
+    from . import flights
+    from .target import qemu_binary
+
     for core in sorted({c for c, _, _ in sel}):
         print(f"building the {core} images", file=sys.stderr)
         images.build(images.CORES[core])
@@ -86,14 +100,13 @@ def cmd_pil(args: argparse.Namespace) -> int:
                                            duration_s=args.duration, timeout_s=args.timeout))
     text = markdown(figs, results)
     print(text)
-    if args.out:
-        out = Path(args.out)
-        out.mkdir(parents=True, exist_ok=True)
-        (out / "pil.md").write_text("# Processor in the loop\n\n" + text)
-        (out / "pil.json").write_text(json.dumps(
+    if out is not None:
+        write_text(out.path("pil.md"), "# Processor in the loop\n\n" + text)
+        write_text(out.path("pil.json"), json.dumps(
             {"images": [f.__dict__ for f in figs], "flights": flights.to_jsonable(results)},
             indent=1) + "\n")
-        print(f"wrote {out / 'pil.md'}, {out / 'pil.json'}")
+        final = out.commit(info={"command": " ".join(["alvap", *sys.argv[1:]])})
+        print(f"wrote {final / 'pil.md'}, {final / 'pil.json'} and {final / 'manifest.json'}")
     fails = verdict(results)
     for f in fails:
         print(f"alvap: pil: {f}", file=sys.stderr)
