@@ -22,6 +22,9 @@ ALLOWED = {
     ("harness.backends.can.refcache", "harness.sim"): "reference flights for the CAN tests "
                                                        "(to move beside the runner)",
     ("harness.backends.pil.flights", "harness.sim"): "PIL flights (to move beside the runner)",
+    ("harness.montecarlo.cli", "harness.report.output"): "the montecarlo command writes its "
+                                                         "results folder's manifest (command "
+                                                         "code beside its engine)",
 }
 
 

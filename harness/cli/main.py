@@ -361,13 +361,11 @@ def build_parser() -> argparse.ArgumentParser:
                    help="check the tables for this build only (default: both)")
     v.set_defaults(func=cmd_vehicle)
 
-    from harness.cli import can, equivalence
+    from harness.cli import can, equivalence, pil
 
     equivalence.register(sub)
     can.register(sub)
-    from harness.backends.pil import command as pil_command
-
-    pil_command.register(sub)
+    pil.register(sub)
     from harness.montecarlo import cli as montecarlo_cli
 
     montecarlo_cli.register(sub)
