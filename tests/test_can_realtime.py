@@ -208,12 +208,17 @@ def test_garbage_storm_does_not_crash_or_stall_the_node() -> None:
         pytest.fail("cangen (can-utils) is not installed")
     # Two storms from can-utils, not from Python: random IDs/DLC/data as fast
     # as a 0.1 ms gap allows, and random DLC/data on the node's own input IDs
-    # (which pass its kernel filter and must be rejected one by one).
-    storms = [subprocess.Popen(["cangen", CHANNEL, "-g", "0.1", "-I", "r", "-L", "r",
-                                "-D", "r"], stderr=subprocess.DEVNULL)]
+    # (which pass its kernel filter and must be rejected one by one). On a
+    # bench the storm comes from another node on the bus; here it shares the
+    # guest's CPUs with the plant and the node, so it runs at the lowest
+    # priority: on a loaded host five full-priority cangen starved the Python
+    # plant until the 5 s flight took more than 15 min. The node still gets
+    # every frame the storm puts on the bus (asserted below).
+    storms = [subprocess.Popen(["nice", "-n", "19", "cangen", CHANNEL, "-g", "0.1", "-I", "r",
+                                "-L", "r", "-D", "r"], stderr=subprocess.DEVNULL)]
     for fid in ("100", "101", "110", "111"):
-        storms.append(subprocess.Popen(["cangen", CHANNEL, "-g", "2", "-I", fid, "-L", "r",
-                                        "-D", "r"], stderr=subprocess.DEVNULL))
+        storms.append(subprocess.Popen(["nice", "-n", "19", "cangen", CHANNEL, "-g", "2", "-I",
+                                        fid, "-L", "r", "-D", "r"], stderr=subprocess.DEVNULL))
     try:
         time.sleep(0.5)
         # bus_echo off: the plant's socket filters the node's IDs only
