@@ -13,7 +13,9 @@ codec test driver ``alvap_can_codec``. All are looked up the same way, in order:
 
 from __future__ import annotations
 
+import ctypes
 import os
+from collections.abc import Iterable
 from importlib import metadata
 from pathlib import Path
 
@@ -122,3 +124,19 @@ def node_path() -> Path:
 def codec_driver_path() -> Path:
     """The CAN codec test driver executable."""
     return program_path(CODEC_DRIVER)
+
+
+def open_library(path: Path, functions: Iterable[str],
+                 error: type[Exception] = LibraryNotFound) -> ctypes.CDLL:
+    """Load a compiled part and check that it has every function its binding
+    calls: a build older than the package is named as such (``error``), not
+    an AttributeError on the first call."""
+    try:
+        lib = ctypes.CDLL(str(path))
+    except OSError as exc:
+        raise error(f"{path}: cannot load: {exc}") from None
+    missing = [f for f in functions if not hasattr(lib, f)]
+    if missing:
+        raise error(f"{path}: lacks {', '.join(missing)}: a build older than this package; "
+                    "rebuild it (cmake --build) or reinstall")
+    return lib

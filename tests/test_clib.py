@@ -141,3 +141,17 @@ def test_library_override_errors_are_clear(monkeypatch, tmp_path):
     monkeypatch.setenv("ALVAP_LIB", str(tmp_path / "x.so"))
     with pytest.raises(LibraryNotFound, match="no such file"):
         locate.library_path()
+
+
+def test_a_library_without_the_entry_points_is_named_not_a_traceback():
+    import ctypes.util
+
+    from harness.backends import clib
+    from harness.errors import LibraryNotFound
+
+    # the C math library stands for a library older than the package: it has
+    # none of the entry points the binding calls
+    libm = ctypes.util.find_library("m")
+    assert libm
+    with pytest.raises(LibraryNotFound, match=r"lacks alvap_sizeof, .*rebuild"):
+        clib.load.__wrapped__(libm)

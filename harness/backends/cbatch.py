@@ -16,7 +16,7 @@ from typing import Any
 import numpy as np
 
 from harness.errors import LibraryNotFound
-from harness.locate import batch_library_path
+from harness.locate import batch_library_path, open_library
 from pysim.errors import UserError
 
 N_METRICS = 12
@@ -77,14 +77,7 @@ _FUNCTIONS = ("alvap_mc_sizeof", "alvap_mc_fly", "alvap_smc_step_n", "alvap_gs_s
 @cache
 def load(path: str | None = None) -> C.CDLL:
     p = Path(path) if path else library_path()
-    try:
-        lib = C.CDLL(str(p))
-    except OSError as exc:
-        raise BatchLibraryError(f"{p}: cannot load: {exc}") from None
-    missing = [f for f in _FUNCTIONS if not hasattr(lib, f)]
-    if missing:
-        raise BatchLibraryError(f"{p}: lacks {', '.join(missing)}: a build older than this "
-                                "package; rebuild it (cmake --build) or reinstall")
+    lib = open_library(p, _FUNCTIONS, BatchLibraryError)
     lib.alvap_mc_sizeof.restype = U32
     lib.alvap_mc_sizeof.argtypes = [U32]
     lib.alvap_mc_fly.restype = C.c_int32

@@ -22,7 +22,7 @@ from harness import abi
 from harness.abi import I32, U32, F
 from harness.backends.base import Backend, ControllerInput, ControllerOutput
 from harness.errors import ConfigError, FirmwareError, LibraryNotFound
-from harness.locate import library_path
+from harness.locate import library_path, open_library
 from harness.onboard.params import controller_params
 from harness.onboard.qformat import QOutput, input_to_q, output_to_si
 
@@ -61,11 +61,9 @@ def check_abi(lib: C.CDLL) -> None:
 def load(path: str | None = None) -> C.CDLL:
     """Load the library once, declare symbols, check struct mirrors."""
     p = Path(path) if path else library_path()
-    try:
-        lib = C.CDLL(str(p))
-    except OSError as exc:
-        raise LibraryNotFound(f"{p}: cannot load: {exc}") from None
-    for name, (res, args) in _signatures().items():
+    sigs = _signatures()
+    lib = open_library(p, sigs)
+    for name, (res, args) in sigs.items():
         fn = getattr(lib, name)
         fn.restype = res
         fn.argtypes = args
