@@ -156,3 +156,17 @@ def test_a_batch_library_without_the_plant_step_is_named_not_a_traceback(monkeyp
             cbatch.load()
     finally:
         cbatch.load.cache_clear()
+
+
+def test_a_vehicle_table_longer_than_the_c_bound_flies_the_python_plant(vehicle):
+    from harness.abi import TABLE_MAX
+    from harness.sim.cplant import CPlantUnavailable
+    from pysim.vehicle import Vehicle
+
+    t = np.linspace(vehicle.t[0], vehicle.t[-1], TABLE_MAX + 6)
+    long = Vehicle("long.csv", {k: np.interp(t, vehicle.t, v) if k != "t_s" else t
+                                for k, v in vehicle.columns.items()})
+    plant, engine = make_plant("auto", long, None, None, None)
+    assert engine == "python" and type(plant) is Plant
+    with pytest.raises(CPlantUnavailable, match=f"long.csv: {TABLE_MAX + 6} table points"):
+        make_plant("c", long, None, None, None)

@@ -14,7 +14,7 @@ evaluated over them in one vectorised call
 (:func:`pysim.wind.wind_many`); a period whose start does not match the block
 (another period length, a reset) starts a new block. So the states equal the
 Python plant's to the bit on this platform (tested; the requirement is
-1e-12 relative), at about 1/100 of its cost.
+1e-12 relative), at about a tenth of its cost.
 """
 
 from __future__ import annotations
@@ -30,11 +30,17 @@ from harness.backends import cbatch
 from harness.config import PLANT_ENGINES
 from harness.errors import ConfigError
 from pysim.plant import Plant, PlantConfig
-from pysim.vehicle import COEFFICIENTS, Vehicle
+from pysim.vehicle import Vehicle
 from pysim.wind import wind_many
 
 #: Control periods whose stage winds are evaluated in one call.
 BLOCK = 1024
+
+
+class CPlantUnavailable(ConfigError):
+    """The C plant cannot fly this vehicle (its table is longer than the
+    library's bound); the Python plant can."""
+
 
 class CPlant(Plant):
     """:class:`pysim.plant.Plant` integrated by the batch library."""
@@ -45,7 +51,7 @@ class CPlant(Plant):
                  lib: C.CDLL | None = None) -> None:
         super().__init__(vehicle, cfg, wind, errors, allow_sign_change=allow_sign_change)
         if len(self._t) > TABLE_MAX:
-            raise ConfigError(f"{vehicle.source}: {len(self._t)} table points; the C plant "
+            raise CPlantUnavailable(f"{vehicle.source}: {len(self._t)} table points; the C plant "
                               f"takes at most {TABLE_MAX} (use plant.engine = "
                               "'python')")
         self._lib = lib if lib is not None else cbatch.load()
@@ -54,7 +60,6 @@ class CPlant(Plant):
         self._knots = np.ascontiguousarray(self._t, dtype=np.float64)
         self._base_a = np.ascontiguousarray(self._base, dtype=np.float64).ravel()
         self._slope_a = np.ascontiguousarray(self._slope, dtype=np.float64).ravel()
-        assert self._base_a.size == (len(self._t) - 1) * len(COEFFICIENTS)
         self._setup = cbatch.McSetup(
             n_cycles=1, substeps=1, n_knots=len(self._t),
             gravity_nonlinear=1 if c.gravity == "nonlinear" else 0, n_turb=0,
@@ -144,14 +149,10 @@ def make_plant(engine: str, vehicle: Vehicle, cfg: PlantConfig | None,
         return Plant(vehicle, cfg, wind, errors, **kw), "python"
     try:
         return CPlant(vehicle, cfg, wind, errors, **kw), "c"
-    except (cbatch.BatchLibraryError, ConfigError) as exc:
-        if engine == "c" or not _c_unavailable(exc):
+    except (cbatch.BatchLibraryError, CPlantUnavailable):
+        if engine == "c":
             raise
         return Plant(vehicle, cfg, wind, errors, **kw), "python"
 
 
-def _c_unavailable(exc: Exception) -> bool:
-    return isinstance(exc, cbatch.BatchLibraryError) or "C plant takes" in str(exc)
-
-
-__all__ = ["BLOCK", "CPlant", "make_plant"]
+__all__ = ["BLOCK", "CPlant", "CPlantUnavailable", "make_plant"]
