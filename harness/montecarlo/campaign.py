@@ -426,11 +426,7 @@ def parse_correlation(src: str, sec: Any, params: list[Param]) -> tuple[tuple[st
             raise ConfigError(f"{src}: {where}.rho: {rho:g} must be inside (-1, 1)")
         out.append((a, b, rho))
     if out:
-        names = sorted({n for a, b, _ in out for n in (a, b)}, key=dispersed.index)
-        r = np.eye(len(names))
-        for a, b, rho in out:
-            i, j = names.index(a), names.index(b)
-            r[i, j] = r[j, i] = rho
+        names, r = correlation_matrix(tuple(out), dispersed)
         try:
             np.linalg.cholesky(r)
         except np.linalg.LinAlgError:
@@ -465,3 +461,17 @@ def load_campaign(path: str | Path, *, flights: int | None = None,
                 raise ConfigError(f"--seed {seed}: must be >= 0")
             data["campaign"]["seed"] = int(seed)
     return parse_campaign(data, str(p), p.resolve().parent)
+
+
+def correlation_matrix(pairs: tuple[tuple[str, str, float], ...],
+                       order: list[str]) -> tuple[list[str], Any]:
+    """The inputs named by ``pairs`` (in ``order``) and their correlation
+    matrix (unit diagonal, rho of each pair, 0 elsewhere)."""
+    import numpy as np
+
+    names = sorted({n for a, b, _ in pairs for n in (a, b)}, key=order.index)
+    r = np.eye(len(names))
+    for a, b, rho in pairs:
+        i, j = names.index(a), names.index(b)
+        r[i, j] = r[j, i] = rho
+    return names, r

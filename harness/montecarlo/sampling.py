@@ -29,7 +29,7 @@ from functools import lru_cache
 import numpy as np
 from scipy.stats import qmc
 
-from harness.montecarlo.campaign import Campaign
+from harness.montecarlo.campaign import Campaign, correlation_matrix
 
 STREAM_DESIGN, STREAM_SENSORS, STREAM_TURBULENCE = 0, 1, 2
 
@@ -72,11 +72,7 @@ def correlate(c: Campaign, u: np.ndarray) -> np.ndarray:
     from scipy.stats import norm
 
     order = [p.name for p in c.dispersed]
-    names = sorted({n for a, b, _ in c.correlation for n in (a, b)}, key=order.index)
-    r = np.eye(len(names))
-    for a, b, rho in c.correlation:
-        i, j = names.index(a), names.index(b)
-        r[i, j] = r[j, i] = rho
+    names, r = correlation_matrix(c.correlation, order)
     low = np.linalg.cholesky(r)
     cols = [order.index(n) for n in names]
     tiny = np.finfo(np.float64).tiny
