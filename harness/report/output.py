@@ -160,8 +160,6 @@ class OutputDir:
     def commit(self, *, status: str = "complete", reason: str = "",
                info: dict[str, Any] | None = None) -> Path:
         """Write the manifest (last) and move the folder into place."""
-        if status not in ("complete", "partial"):
-            raise ValueError(f"status {status!r}")
         write_manifest(self.stage, status=status, reason=reason, info=info)
         self._check_target()
         t = self.target
