@@ -7,8 +7,11 @@ every dispersion on, SMC float only unless --variants) and prints:
   same flights (no Python between flights; the practical limit of one core),
   and its ideal 2-core figure;
 - the campaign end to end (sampling, turbulence, C flights, verdicts, Parquet
-  parts, no report) with the serial, processes and dask executors, 1 and 2
-  workers: wall time, x real time, ratio to the plain-C loop, overhead per task.
+  parts, no report) with the serial, processes and dask executors (the local
+  Dask cluster's workers are threads, see harness/montecarlo/executor.py), 1
+  and 2 workers: wall time, x real time, ratio to the plain-C loop, overhead
+  per task;
+- the round trip of an empty Dask task on thread and on process workers.
 
     python3 bench/bench_mc.py --flights 1000
 """
@@ -124,14 +127,15 @@ def main() -> None:
 
         from harness.montecarlo.engine import noop
 
-        with LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
-                          dashboard_address=":0") as cl, Client(cl) as client:
-            client.gather(client.map(noop, range(20)))
-            t0 = time.perf_counter()
-            client.gather(client.map(noop, range(1000, 1400)))
-            dt = time.perf_counter() - t0
-        print(f"dask LocalCluster, 2 workers: {dt / 400 * 1e3:.2f} ms per empty task "
-              f"(400 tasks round trip)")
+        for procs in (False, True):  # the campaign's local cluster; worker processes
+            with LocalCluster(n_workers=2, threads_per_worker=1, processes=procs,
+                              dashboard_address=":0") as cl, Client(cl) as client:
+                client.gather(client.map(noop, range(20)))
+                t0 = time.perf_counter()
+                client.gather(client.map(noop, range(1000, 1400)))
+                dt = time.perf_counter() - t0
+            print(f"dask LocalCluster, 2 {'worker processes' if procs else 'thread workers'}: "
+                  f"{dt / 400 * 1e3:.2f} ms per empty task (400 tasks round trip)")
     shutil.rmtree(tmp, ignore_errors=True)
 
 
