@@ -22,7 +22,6 @@ from harness.backends.can.codec import (
     INPUT_FRAMES,
     INPUT_SIGNALS,
     Codec,
-    CounterCheck,
     crc8_j1850,
     crc8_j1850_bitwise,
     e2e_crc,
@@ -157,18 +156,6 @@ def test_e2e_crc_covers_the_frame_id_and_every_data_byte(codec: Codec) -> None:
             bad = bytearray(data)
             bad[i] ^= 1 << bit
             assert codec.check(fid, bytes(bad)) == "crc"
-
-
-def test_counter_check_accepts_advance_rejects_repeat_and_stale() -> None:
-    c = CounterCheck()
-    assert c.accept(5) is None
-    assert c.accept(5) == "repeat"
-    assert c.accept(4) == "stale"
-    assert c.accept(6) is None
-    assert c.accept(13) is None          # +7: lost frames are tolerated
-    assert c.accept(13 + 8 - 16) == "stale"  # +8 is treated as behind
-    c.resync()
-    assert c.accept(2) is None
 
 
 # ---- Python codec against cantools ---------------------------------------------------

@@ -313,36 +313,6 @@ class Codec:
         return None
 
 
-class CounterCheck:
-    """Receiver side of the rolling counter, one instance per frame ID.
-
-    Accepts a counter that advanced by 1..7 (mod 16) on the last accepted one;
-    0 is a repeat, 8..15 a stale (old) frame, both rejected. After a resync
-    (first frame, or ``resync()`` on a data timeout) any counter is accepted.
-    Same rule as the C node.
-    """
-
-    MAX_DELTA = 7
-
-    def __init__(self) -> None:
-        self.last: int | None = None
-
-    def resync(self) -> None:
-        self.last = None
-
-    def accept(self, counter: int) -> str | None:
-        """None if accepted (and remembered), else "repeat" or "stale"."""
-        counter &= 0x0F
-        if self.last is not None:
-            delta = (counter - self.last) & 0x0F
-            if delta == 0:
-                return "repeat"
-            if delta > self.MAX_DELTA:
-                return "stale"
-        self.last = counter
-        return None
-
-
 #: CMD.CmdState values by name and names by value, from the DBC's VAL_ table.
 CMD_STATES: dict[str, int] = value_table(CMD, "CmdState")
 CMD_STATE_NAMES: dict[int, str] = {v: k for k, v in CMD_STATES.items()}
