@@ -16,12 +16,15 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
-import control
 import numpy as np
 
 from pysim.plant import PlantConfig
 from pysim.vehicle import Vehicle
+
+if TYPE_CHECKING:  # python-control (and scipy.signal) load when a design is computed,
+    import control  # not with the criteria that reports and figures import
 
 RISE_MAX_S = 0.3
 OVERSHOOT_MAX_PCT = 30.0
@@ -86,6 +89,8 @@ def closed_loop(vehicle: Vehicle, t: float, tc: float, loop_gain: float,
     B[6, 0] = 1.0
     Cm = np.zeros((1, 7))
     Cm[0, 1] = 1.0
+    import control
+
     return control.ss(A, B, Cm, np.zeros((1, 1)))
 
 
@@ -94,6 +99,8 @@ def step_figures(sys: control.StateSpace, T: np.ndarray) -> tuple[float, float, 
     unit-step response. The PI integral action makes the rate dc gain
     exactly 1, so 1 is the final value. A response that has not settled by
     the end of T gets settling = inf."""
+    import control
+
     _, y = control.step_response(sys, T)
     y = np.squeeze(y)
     above10 = np.nonzero(y >= 0.1)[0]
