@@ -272,6 +272,11 @@ def test_missing_sensor_data_holds_then_commands_safe() -> None:
             b._pump(0.05)
         after = [(ts - t_last_send, st, raw) for ts, st, raw in b.cmd_history
                  if ts > t_last_send]
+        # Did the node take the last set sent (answered NORMAL)? A loaded
+        # guest's plant falls behind real time and its last sets can be
+        # refused as stale (rule 4), so that the node's data age, and its
+        # HOLD, start before the silence does.
+        kept_pace = ((k - 1) & 0x0F) in b._answered
         # ... and comes back on a fresh schedule (no burst of late cycles)
         b._deadline0 = time.monotonic() - k * T
         t_resume = time.time()   # the clock of the frames' receive timestamps
@@ -287,9 +292,13 @@ def test_missing_sensor_data_holds_then_commands_safe() -> None:
     assert CMD_STATES["HOLD"] in states and CMD_STATES["SAFE"] in states, states
     first_hold = next(t for t, st, _ in after if st == CMD_STATES["HOLD"])
     first_safe = next(t for t, st, _ in after if st == CMD_STATES["SAFE"])
-    # the rules, whatever the load: HOLD before SAFE, neither before its
-    # timeout has passed since the last set was sent
-    assert hold <= first_hold < first_safe and first_safe >= safe
+    # the rules, whatever the load: HOLD before SAFE; and when the node took
+    # the last set sent, its data age counts from no earlier than that send,
+    # so neither state comes before its timeout has passed since then (a
+    # node that timed out early fails here)
+    assert first_hold < first_safe
+    if kept_pace:
+        assert first_hold >= hold and first_safe >= safe
     assert all(raw == 0 for _, st, raw in after if st == CMD_STATES["SAFE"])
     # normal again once data is back: after SAFE the node drops its clock
     # reference, so the first set after the silence is taken whatever the
@@ -298,4 +307,5 @@ def test_missing_sensor_data_holds_then_commands_safe() -> None:
     assert CMD_STATES["NORMAL"] in back, back
     assert b.status.merged()["Timeouts"] > 0
     _keep("realtime_hold_safe", {"first_hold_after_last_send_s": first_hold,
-                                 "first_safe_after_last_send_s": first_safe})
+                                 "first_safe_after_last_send_s": first_safe,
+                                 "node_took_the_last_set_sent": kept_pace})
