@@ -551,7 +551,9 @@ def test_replayed_or_forged_status_sets_cannot_overwrite_the_nodes_figures() -> 
     node's own: the plant took them, then refused the node's genuine final
     set as stale (ErrFresh reported 0 where the node counted 129). The
     plant now takes a status set only whole, with A's CycleCount equal to
-    the commands the node has sent, and a final set only after the stop."""
+    the commands the node has sent, and a final set only if it was received
+    after the stop (a loaded VM run read the replayed final set from its
+    backlog after the stop and took it: ErrFresh 0 again)."""
     b = _plant_side()
     c = b.codec
     feed = b._on_node_frame
@@ -575,11 +577,17 @@ def test_replayed_or_forged_status_sets_cannot_overwrite_the_nodes_figures() -> 
     for fid, d in [s1[0], s1[3], s2[3], s1[1], s1[2]]:
         feed(fid, d, 0.0)
     assert b.foreign["status"] == 8
-    # the node's genuine final set, after the plant asked it to stop, with a
-    # counter "behind" the replayed ones: taken
-    b._stopping = True
+    # the plant asks the node to stop at t = 10 s ...
+    b._stop_at, b._stopping = 10.0, True
+    # ... and only then reads a replayed final set that reached its socket
+    # before (a loaded plant's backlog): not the node's answer, not taken
+    for fid, d in _status_set(c, 11, 300, 1, 0):
+        feed(fid, d, 9.9)
+    assert not b.status.final
+    # the node's genuine final set, received after the stop, with a counter
+    # "behind" the replayed ones: taken
     for fid, d in _status_set(c, 2, 300, 1, 129):
-        feed(fid, d, 0.0)
+        feed(fid, d, 10.2)
     assert b.status.final_complete and b.status.merged()["ErrFresh"] == 129
     assert b.status.merged()["CycleCount"] == 300
 

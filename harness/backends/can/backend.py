@@ -27,6 +27,7 @@ CAN runs compare bit for bit with ctypes runs.
 
 from __future__ import annotations
 
+import math
 import shutil
 import tempfile
 from pathlib import Path
@@ -121,6 +122,8 @@ class CanBackend(NodeProcess, BusTransport, Protocols, Backend):
         self._status_letter = {self._ids[STATUS_A]: "a", self._ids[STATUS_B]: "b",
                                self._ids[STATUS_C]: "c", self._ids[STATUS_D]: "d"}
         self._status_pend = {}
+        self._status_first = {}
+        self._stop_at = math.inf
         self._status_contested = set()
         self._early_final = None
         self._stopping = False

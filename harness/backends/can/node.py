@@ -80,6 +80,7 @@ class NodeProcess(CanState):
         if p is None:
             return
         ended_by_itself = p.poll() is not None
+        self._stop_at = time.time()  # the clock of the frames' receive times
         self._stopping = True   # from now on the node's final status set is expected
         if not ended_by_itself:
             p.send_signal(signal.SIGTERM)

@@ -70,6 +70,8 @@ class CanState:
     foreign: dict[str, int]
     _status_letter: dict[int, str]
     _status_pend: dict[int, dict[str, tuple[bytes, dict[str, int]]]]
+    _status_first: dict[int, float]  # counter -> receive time of the set's first frame
+    _stop_at: float  # wall time the plant asked the node to stop (inf before)
     _status_contested: set[int]
     _early_final: tuple[int, dict[str, tuple[bytes, dict[str, int]]]] | None
     _stopping: bool

@@ -110,7 +110,8 @@ class BusTransport(CanState):
           A's CycleCount is the number of commands the node has sent by then
           (the plant's next command cycle, or up to 7 ahead when the plant
           dropped commands) and, for the final set (``Final = 1``), only
-          after the plant asked the node to stop. A slot whose frame is
+          after the plant asked the node to stop (by the frames' receive
+          time, not by when the plant reads them). A slot whose frame is
           replaced by a different one before its set completes makes the
           set contested (two senders): refused. So a replayed or forged
           status set cannot overwrite the node's figures, and cannot make
@@ -143,22 +144,27 @@ class BusTransport(CanState):
                 self._answered.add(sc)
                 self.timing.latencies.append(ts - self._sent_at[sc])
             return
-        self._on_status_frame(fid, data, raw, counter)
+        self._on_status_frame(fid, data, raw, counter, ts)
 
     def _foreign(self, why: str, n: int = 1) -> None:
         self.foreign[why] = self.foreign.get(why, 0) + n
         self.plant_rx_rejected += n
 
-    def _on_status_frame(self, fid: int, data: bytes, raw: dict[str, int], counter: int) -> None:
+    def _on_status_frame(self, fid: int, data: bytes, raw: dict[str, int], counter: int,
+                         ts: float) -> None:
         letter = self._status_letter[fid]
         slots = self._status_pend.setdefault(counter, {})
         prev = slots.get(letter)
         if prev is not None and prev[0] != data:
             self._status_contested.add(counter)
         slots[letter] = (data, raw)
+        # the set's first arrival (the socket's receive time of its frames)
+        first = min(ts, self._status_first.get(counter, ts))
+        self._status_first[counter] = first
         if len(slots) < 4:
             return
         del self._status_pend[counter]
+        del self._status_first[counter]
         if counter in self._status_contested:
             self._status_contested.discard(counter)
             self._foreign("status", 4)
@@ -168,9 +174,13 @@ class BusTransport(CanState):
         if ahead > 7:
             self._foreign("status", 4)
             return
-        if a["Final"] and not self._stopping:
+        if a["Final"] and (not self._stopping or first < self._stop_at):
             # The node sends its final set only once told to stop (or when
-            # it ends by itself: kept, and taken then by _stop_node).
+            # it ends by itself: kept, and taken then by _stop_node). A set
+            # that reached the socket before the stop was asked for is not
+            # the node's answer, even when a loaded plant reads it only
+            # afterwards (a replayed run's final set, queued behind the
+            # replay, once beat the genuine one that way).
             if self._early_final is not None:
                 self._foreign("final", 4)
             self._early_final = (counter, slots)
