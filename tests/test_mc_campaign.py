@@ -229,6 +229,15 @@ def test_results_folder_gets_a_manifest_and_a_foreign_folder_is_refused(tmp_path
     _manifest(tmp_path / "part", c, status="partial", reason="stopped after 1 chunk(s)")
     assert json.loads((tmp_path / "part" / "manifest.json").read_text())["status"] == "partial"
     assert (tmp_path / "part" / "PARTIAL").is_file()
+    # the command resuming that folder finishes it: complete, PARTIAL gone,
+    # every part listed
+    r = subprocess.run([sys.executable, "-m", "harness.cli", "montecarlo", str(p), "--out",
+                        str(tmp_path / "part"), "--executor", "serial", "-q", "--no-figures"],
+                       capture_output=True, text=True, check=False)
+    assert r.returncode == 0, r.stderr
+    man = json.loads((tmp_path / "part" / "manifest.json").read_text())
+    assert man["status"] == "complete" and not (tmp_path / "part" / "PARTIAL").exists()
+    assert sum(f["path"].startswith("rows/part-") for f in man["files"]) == 2
     # a non-empty folder that holds no campaign is not written into
     other = tmp_path / "notes"
     other.mkdir()
