@@ -10,7 +10,9 @@ Per input frame, independently, with the probabilities of
 ``bad_dlc``        an extra copy cut to 7 data bytes is sent first;
 ``stale_counter``  the previous frame of that ID is re-sent after it (stale);
 ``out_of_range``   an extra copy with one value beyond its declared range
-                   (valid CRC and a fresh-looking counter) is sent first;
+                   is sent first, with a valid CRC and the counter 8 ahead
+                   (stale for the receiver): the range check comes first,
+                   so it is what rejects the copy;
 ``nonfinite``      one value of the frame itself is sent as "not available"
                    (the NaN sentinel): a valid frame the controller must
                    reject as a non-finite input.
