@@ -196,11 +196,18 @@ def test_whole_run_replayed_with_canplayer_is_rejected_and_counted(tmp_path: Pat
             player.kill()
         err = player.stderr.read().decode(errors="replace") if player.stderr else ""
         assert player.wait() == 0, err
-        for _ in range(20):
-            b._pump(0.05)
+        # A loaded guest's plant reads the replay behind canplayer: read its
+        # backlog until the bus is quiet for 1 s (one frame per _pump call).
+        t_end = time.monotonic() + 120.0
+        while b._pump(1.0) is not None and time.monotonic() < t_end:
+            pass
         cmds_after = b._cmd_count
     finally:
         b.close()
+    # The replayed commands the plant's socket delivered (its frame log has
+    # every frame it received; the node's own N commands come first).
+    got_cmd = sum(1 for fid, _ in read_candump(tmp_path / "b" / "frames.log")
+                  if fid == 0x0A0) - N
     n = b.node_stats
     assert b.node_exit == 0
     # the node computed nothing from the replay ...
@@ -220,8 +227,14 @@ def test_whole_run_replayed_with_canplayer_is_rejected_and_counted(tmp_path: Pat
     assert b.status.merged()["ErrFresh"] == exp_fresh
     # the plant took none of the replayed node frames as the node's
     assert cmds_after == cmds_before == N
-    assert b.foreign["cycle"] == n_cmd
-    _keep("attack_replay", {"node": n, "foreign_on_node_ids": b.foreign})
+    # ... and counted every one it received as foreign (a frame the socket
+    # lost is reported, not a mismatch: the receive buffer is 8 MiB, so
+    # normally none)
+    assert 0 < got_cmd <= n_cmd
+    assert b.foreign["cycle"] == got_cmd
+    _keep("attack_replay", {"node": n, "foreign_on_node_ids": b.foreign,
+                            "replayed_cmd_frames": n_cmd,
+                            "replayed_cmd_frames_received": got_cmd})
 
 
 class _Attacked:

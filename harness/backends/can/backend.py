@@ -29,6 +29,7 @@ from __future__ import annotations
 
 import math
 import shutil
+import socket
 import tempfile
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -55,6 +56,25 @@ if TYPE_CHECKING:
     from harness.config import RunConfig, Tuning
     from pysim.vehicle import Vehicle
 
+
+
+#: Receive buffer asked for the plant's socket, in bytes (as ``candump -r``).
+#: The kernel's default holds about 200 frames: a plant that falls behind a
+#: burst on a loaded machine (a replay, a storm on the bus) would lose node
+#: frames to it; with this it reads a backlog instead.
+RCVBUF_BYTES = 8 * 1024 * 1024
+_SO_RCVBUFFORCE = getattr(socket, "SO_RCVBUFFORCE", 33)  # Linux; needs CAP_NET_ADMIN
+
+
+def _enlarge_rcvbuf(sock: socket.socket) -> None:
+    """Ask for :data:`RCVBUF_BYTES`; without the privilege for FORCE, the
+    kernel caps ``SO_RCVBUF`` at ``net.core.rmem_max``."""
+    for opt in (_SO_RCVBUFFORCE, socket.SO_RCVBUF):
+        try:
+            sock.setsockopt(socket.SOL_SOCKET, opt, RCVBUF_BYTES)
+            return
+        except OSError:
+            continue
 
 class CanBackend(NodeProcess, BusTransport, Protocols, Backend):
     """One autopilot on a flight-computer node, reached over CAN."""
@@ -99,6 +119,7 @@ class CanBackend(NodeProcess, BusTransport, Protocols, Backend):
                 {"can_id": fid, "can_mask": 0x7FF, "extended": False} for fid in wanted]
             self._bus = can.Bus(interface="socketcan", channel=self.cfg.channel,
                                 receive_own_messages=self.cfg.bus_echo, can_filters=filters)
+            _enlarge_rcvbuf(self._bus.socket)  # type: ignore[attr-defined]
         except (OSError, can.CanError, ValueError) as exc:
             self._cleanup_tmp()
             raise CanError(f"cannot open CAN interface {self.cfg.channel}: {exc} "
