@@ -59,9 +59,9 @@ if TYPE_CHECKING:
 
 
 #: Receive buffer asked for the plant's socket, in bytes (as ``candump -r``).
-#: The kernel's default holds about 200 frames: a plant that falls behind a
-#: burst on a loaded machine (a replay, a storm on the bus) would lose node
-#: frames to it; with this it reads a backlog instead.
+#: A plant that falls behind a burst on a loaded machine (a replay, a storm
+#: on the bus) would lose node frames once the kernel's default buffer
+#: (``net.core.rmem_default``) is full; with this it reads a backlog instead.
 RCVBUF_BYTES = 8 * 1024 * 1024
 _SO_RCVBUFFORCE = getattr(socket, "SO_RCVBUFFORCE", 33)  # Linux; needs CAP_NET_ADMIN
 
