@@ -57,7 +57,6 @@ if TYPE_CHECKING:
     from pysim.vehicle import Vehicle
 
 
-
 #: Receive buffer asked for the plant's socket, in bytes (as ``candump -r``).
 #: A plant that falls behind a burst on a loaded machine (a replay, a storm
 #: on the bus) would lose node frames once the kernel's default buffer
@@ -75,6 +74,7 @@ def _enlarge_rcvbuf(sock: socket.socket) -> None:
             return
         except OSError:
             continue
+
 
 class CanBackend(NodeProcess, BusTransport, Protocols, Backend):
     """One autopilot on a flight-computer node, reached over CAN."""
